@@ -1,0 +1,228 @@
+"""The shared particle filter of the paper (III-A) and the entropy bound of its eq. 2.
+
+Contract and shapes:
+
+* ``positions``: (N, 2) float64 [m], always inside free space (``FloorPlan.is_valid``).
+* ``log_weights``: (N,) float64, normalised in log space with the max-subtraction trick;
+  ``weights`` = ``exp(log_weights)`` sums to 1 and is never NaN.
+* ``predict(rng)``: random walk, N(0, σ²) per axis per PF step; a move whose segment crosses a
+  wall (or ends outside free space) is rejected and the particle stays.
+* ``update(robot_xy (m, 2), readings (m,), sensor)``: Bayes' rule with every robot's reading.
+  Each sensor only touches the particles within its range (the rest share one likelihood).
+* ``resample(rng)``: systematic resampling, at every iteration (the paper) or when the
+  effective sample size falls below a threshold.
+* Collapse (every weight zero, e.g. a positive reading where no particle is) is detected and
+  recovered: the particles are redrawn uniformly and the reading applied to them; if that also
+  collapses the reading is skipped. ``last_collapse`` says what happened at the last update.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from acp_env.maps import FloorPlan
+from acp_env.sensors import RFIDSensor
+
+__all__ = ["ParticleFilter", "entropy_upper_bound", "systematic_resample"]
+
+FloatArray = NDArray[np.float64]
+
+
+def entropy_upper_bound(weights: FloatArray, sigma: float) -> float:
+    """Paper eq. 2: ``H ≤ Σ w_j (−log w_j + ½ log((2πe)² σ⁴))`` [nats].
+
+    ``weights`` (N,) need not be normalised (they are); zero weights contribute nothing.
+    Equals the Shannon entropy of the weights plus ``log(2πeσ²)``.
+    """
+    w = np.asarray(weights, dtype=np.float64)
+    total = w.sum()
+    if not total > 0:
+        raise ValueError("entropy_upper_bound: weights must have a positive sum")
+    w = w / total
+    nz = w[w > 0]
+    return float(-(nz * np.log(nz)).sum() + math.log(2.0 * math.pi * math.e * sigma**2))
+
+
+def systematic_resample(weights: FloatArray, rng: np.random.Generator) -> NDArray[np.intp]:
+    """(N,) indices drawn by systematic resampling of normalised ``weights`` (N,)."""
+    n = len(weights)
+    cumulative = np.cumsum(weights)
+    cumulative[-1] = 1.0  # round-off could leave it below the last probe and index past the end
+    probes = (rng.random() + np.arange(n)) / n
+    idx = np.searchsorted(cumulative, probes, side="right")
+    return np.minimum(idx, n - 1)
+
+
+class ParticleFilter:
+    """The shared belief over the target position: N weighted particles in the floor plan."""
+
+    def __init__(self, floorplan: FloorPlan, n_particles: int = 1000, sigma: float = 0.15,
+                 rng: np.random.Generator | None = None,
+                 resample: Literal["always", "ess"] = "always", ess_threshold: float = 0.5,
+                 ) -> None:
+        if n_particles < 1:
+            raise ValueError(f"n_particles must be >= 1, got {n_particles}")
+        if not sigma > 0:
+            raise ValueError(f"sigma must be > 0 [m], got {sigma}")
+        self.floorplan = floorplan
+        self.n_particles = int(n_particles)
+        self.sigma = float(sigma)  # random-walk std per PF step [m]
+        self.resample_mode = resample
+        self.ess_threshold = ess_threshold
+        self.last_collapse: str | None = None  # None | "reinit" | "skip"
+        self.n_collapses = 0
+        rng = rng if rng is not None else np.random.default_rng()
+        self.positions: FloatArray = floorplan.sample_free(self.n_particles, rng)
+        self.log_weights: FloatArray = np.full(self.n_particles, -math.log(self.n_particles))
+        self._rects = floorplan.free_rect_index(self.positions)  # free rectangle per particle
+
+    # ---------------------------------------------------------------- state
+
+    @property
+    def weights(self) -> FloatArray:
+        """(N,) normalised weights."""
+        return np.exp(self.log_weights)
+
+    def set_particles(self, positions: FloatArray, weights: FloatArray | None = None) -> None:
+        """Replace the particle set (tests, custom priors: paper II, input 4)."""
+        pos = np.array(positions, dtype=np.float64)
+        if pos.ndim != 2 or pos.shape[1] != 2 or len(pos) < 1:
+            raise ValueError(f"positions must be (N, 2) with N >= 1, got shape {pos.shape}")
+        if not np.all(self.floorplan.is_valid(pos)):
+            bad = np.flatnonzero(~self.floorplan.is_valid(pos))
+            raise ValueError(f"positions {bad[:5].tolist()} are not in free space (in a wall or "
+                             "outside every room)")
+        if weights is None:
+            w = np.full(len(pos), 1.0 / len(pos))
+        else:
+            w = np.array(weights, dtype=np.float64)
+            if w.shape != (len(pos),) or not np.all(np.isfinite(w)) or np.any(w < 0) \
+                    or not w.sum() > 0:
+                raise ValueError(f"weights must be ({len(pos)},) finite, >= 0, with a positive "
+                                 "sum")
+        self.positions = pos
+        self.n_particles = len(pos)
+        self._rects = self.floorplan.free_rect_index(pos)
+        with np.errstate(divide="ignore"):
+            self._set_log_weights(np.log(w))
+
+    def _set_log_weights(self, log_w: FloatArray) -> None:
+        top = log_w.max()
+        shifted = log_w - top
+        self.log_weights = shifted - math.log(np.exp(shifted).sum())
+
+    # ---------------------------------------------------------------- the filter
+
+    def predict(self, rng: np.random.Generator) -> None:
+        """Random walk with σ per axis; moves that cross a wall are rejected (particle stays)."""
+        proposals = self.positions + self.sigma * rng.standard_normal(self.positions.shape)
+        rects = self.floorplan.free_rect_index(proposals)
+        ok = self.floorplan.inner_free(self.positions, proposals, rects >= 0,
+                                       same_rect=rects == self._rects)
+        np.copyto(self.positions, proposals, where=ok[:, None])
+        np.copyto(self._rects, rects, where=ok)
+
+    def _log_likelihood(self, positions: FloatArray, robot_xy: FloatArray,
+                        readings: NDArray[np.bool_], sensor: RFIDSensor) -> FloatArray:
+        """(N,) summed log-likelihood of every robot's reading; sensors touch only their range."""
+        total = np.zeros(len(positions))
+        for i, (idx, dist) in enumerate(sensor.in_range_many(robot_xy, positions)):
+            values, rest = sensor.log_likelihood_at(dist, bool(readings[i]), robot_xy[i],
+                                                    positions[idx])
+            if rest == -math.inf:
+                inner = total[idx] + values
+                total.fill(-math.inf)
+                total[idx] = inner
+            else:
+                if rest != 0.0:
+                    total += rest
+                total[idx] += values - rest
+        return total
+
+    def update(self, robot_xy: FloatArray, readings: NDArray[np.bool_] | list[bool],
+               sensor: RFIDSensor, rng: np.random.Generator | None = None) -> None:
+        """Bayes' rule with every robot's reading: robot_xy (m, 2) [m], readings (m,) bool."""
+        xy = np.asarray(robot_xy, dtype=np.float64).reshape(-1, 2)
+        z = np.asarray(readings, dtype=bool).reshape(-1)
+        if len(xy) != len(z):
+            raise ValueError(f"update: {len(xy)} robot positions but {len(z)} readings")
+        self.last_collapse = None
+        log_w = self.log_weights + self._log_likelihood(self.positions, xy, z, sensor)
+        if np.isfinite(log_w.max()):
+            self._set_log_weights(log_w)
+            return
+        # collapse: no particle explains the readings
+        self.n_collapses += 1
+        if rng is not None:
+            fresh = self.floorplan.sample_free(self.n_particles, rng)
+            log_w = self._log_likelihood(fresh, xy, z, sensor)
+            if np.isfinite(log_w.max()):
+                self.positions = fresh
+                self._rects = self.floorplan.free_rect_index(fresh)
+                self._set_log_weights(log_w)
+                self.last_collapse = "reinit"
+                return
+        self.last_collapse = "skip"  # keep the prior: the readings contradict every hypothesis
+
+    def effective_sample_size(self) -> float:
+        w = self.weights
+        return float(1.0 / np.dot(w, w))
+
+    def resample(self, rng: np.random.Generator) -> bool:
+        """Systematic resampling; returns True if it resampled (mode ``ess`` may not)."""
+        if self.resample_mode == "ess" and \
+                self.effective_sample_size() >= self.ess_threshold * self.n_particles:
+            return False
+        idx = systematic_resample(self.weights, rng)
+        self.positions = np.take(self.positions, idx, axis=0)
+        self._rects = np.take(self._rects, idx)
+        self.log_weights = np.full(self.n_particles, -math.log(self.n_particles))
+        return True
+
+    def step(self, robot_xy: FloatArray, readings: NDArray[np.bool_], sensor: RFIDSensor,
+             rng: np.random.Generator) -> None:
+        """One PF iteration: predict → update (all robots) → resample."""
+        self.predict(rng)
+        self.update(robot_xy, readings, sensor, rng)
+        self.resample(rng)
+
+    # ---------------------------------------------------------------- summaries
+
+    def entropy(self) -> float:
+        """Paper eq. 2 for the current weights [nats]."""
+        return entropy_upper_bound(self.weights, self.sigma)
+
+    def mass_in(self, mask: NDArray[np.bool_]) -> float:
+        """Belief mass of the particles selected by ``mask`` (N,) bool."""
+        m = np.asarray(mask, dtype=bool)
+        if m.shape != (self.n_particles,):
+            raise ValueError(f"mass_in: mask must be ({self.n_particles},) bool, got {m.shape}")
+        return float(self.weights[m].sum())
+
+    def accessible_mass(self) -> float:
+        """Belief mass where robots can go (the paper's "clear" criterion)."""
+        return float(self.weights[self.floorplan.rect_accessible(self._rects)].sum())
+
+    def mean(self) -> FloatArray:
+        """(2,) weighted mean position [m]."""
+        return np.asarray(self.weights @ self.positions)
+
+    def spatial_entropy(self, cell: float = 1.0) -> float:
+        """Entropy [nats] of the belief binned on a ``cell``-metre grid, plus log(cell area).
+
+        Unlike eq. 2 (constant right after resampling), this falls as the particles gather, so it
+        measures what the team has learned so far; it is the reward's entropy term.
+        """
+        fp = self.floorplan
+        n_cols = int(math.ceil((fp.bounds.x1 - fp.bounds.x0) / cell))
+        n_rows = int(math.ceil((fp.bounds.y1 - fp.bounds.y0) / cell))
+        rel = (self.positions - fp.origin) * (1.0 / cell)
+        c = np.minimum(rel[:, 0].astype(np.intp), n_cols - 1)  # particles are inside the bounds
+        r = np.minimum(rel[:, 1].astype(np.intp), n_rows - 1)
+        mass = np.bincount(r * n_cols + c, weights=self.weights, minlength=n_rows * n_cols)
+        mass = mass[mass > 0]
+        return float(-(mass * np.log(mass)).sum() + 2.0 * math.log(cell))

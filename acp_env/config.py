@@ -1,0 +1,327 @@
+"""Scenario configuration: typed, frozen, validated models loaded from YAML.
+
+A scenario is one YAML file in ``configs/scenarios/`` (or any path). Every block is a frozen
+pydantic model with ``extra="forbid"`` and bounds on every number, so a typo, a wrong type or an
+out-of-range value fails at load time with a message that names the field path::
+
+    >>> load_scenario("two_rooms", overrides={"filter.n_particles": 0})
+    Traceback (most recent call last):
+    acp_env.config.ScenarioError: scenario 'two_rooms' is invalid:
+      filter.n_particles: Input should be greater than or equal to 1 (got 0)
+
+Variants are made by copying with changes (``load_scenario(name, overrides={...})`` or
+``cfg.model_copy(update=...)``), never by mutation. Units: metres, seconds, radians.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+__all__ = [
+    "CoordinationConfig",
+    "DoorConfig",
+    "EpisodeConfig",
+    "FilterConfig",
+    "MapConfig",
+    "ObservationConfig",
+    "RewardConfig",
+    "RobotsConfig",
+    "RoomConfig",
+    "ScenarioConfig",
+    "ScenarioError",
+    "SensorConfig",
+    "TargetConfig",
+    "apply_overrides",
+    "config_dir",
+    "format_validation_error",
+    "list_scenarios",
+    "load_scenario",
+]
+
+
+class ScenarioError(ValueError):
+    """A scenario (or override) is invalid; the message names each bad field and what is expected."""
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+Metres = Annotated[float, Field(allow_inf_nan=False)]
+Point = tuple[Metres, Metres]
+Interval = tuple[Metres, Metres]
+
+
+class RoomConfig(_Frozen):
+    """An axis-aligned rectangular room; ``x`` and ``y`` are the interior extents [m]."""
+
+    name: str = Field(min_length=1)
+    x: Interval
+    y: Interval
+    accessible: bool = True  # False: robots cannot enter (its doors get robot-only barriers)
+
+    @model_validator(mode="after")
+    def _extent(self) -> RoomConfig:
+        for axis, (lo, hi) in (("x", self.x), ("y", self.y)):
+            if not hi - lo >= 0.5:
+                raise ValueError(f"room '{self.name}': {axis} must be [low, high] with high - low "
+                                 f">= 0.5 m, got {list((lo, hi))}")
+        return self
+
+
+class DoorConfig(_Frozen):
+    """A gap in the wall between two rooms.
+
+    ``at`` is the door centre along the shared wall (the y coordinate for rooms side by side in x,
+    the x coordinate for rooms above one another) [m]; ``width`` is the opening [m].
+    """
+
+    rooms: tuple[str, str]
+    at: Metres
+    width: float = Field(default=1.0, ge=0.4, le=10.0)
+
+
+class MapConfig(_Frozen):
+    rooms: list[RoomConfig] = Field(min_length=1)
+    doors: list[DoorConfig] = Field(default_factory=list)
+    wall_thickness: float = Field(default=0.3, ge=0.3, le=2.0)  # [m]
+    cell_size: float = Field(default=0.05, ge=0.01, le=0.5)  # raster cell [m]
+
+    @model_validator(mode="after")
+    def _names(self) -> MapConfig:
+        names = [r.name for r in self.rooms]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise ValueError(f"room names must be unique, repeated: {dupes}")
+        for k, door in enumerate(self.doors):
+            for name in door.rooms:
+                if name not in names:
+                    raise ValueError(f"doors[{k}].rooms: unknown room '{name}', rooms are {names}")
+            if door.rooms[0] == door.rooms[1]:
+                raise ValueError(f"doors[{k}].rooms: a door joins two different rooms")
+        return self
+
+
+class RobotsConfig(_Frozen):
+    count: int = Field(default=4, ge=1, le=16)
+    radius: float = Field(default=0.3, ge=0.05, le=1.0)  # [m]
+    max_speed: float = Field(default=2.0, gt=0.0, le=10.0)  # [m/s]
+    mass: float = Field(default=10.0, gt=0.0, le=1000.0)  # [kg]
+    max_force: float = Field(default=400.0, gt=0.0, le=1e5)  # [N] drive force limit
+    starts: list[Point] = Field(min_length=1)  # [m]; the first `count` are used
+
+
+class TargetConfig(_Frozen):
+    start_rooms: list[str] = Field(min_length=1)  # the child starts uniformly in one of these
+    sigma: float = Field(default=0.05, ge=0.0, le=5.0)  # random-walk step std per env step [m]
+    speed: float = Field(default=0.5, gt=0.0, le=5.0)  # walking speed when changing room [m/s]
+    room_change_rate: float = Field(default=0.0, ge=0.0, le=1.0)  # room changes per second [1/s]
+    margin: float = Field(default=0.2, ge=0.0, le=1.0)  # keeps this far from walls [m]
+
+
+class SensorConfig(_Frozen):
+    """RFID reader: P(z=True | d) = fp + (1 - fp - fn) * 0.5 * erfc((d - r50) / (sqrt(2) spread))."""
+
+    r50: float = Field(default=0.64, gt=0.0, le=20.0)  # range of 50 % detection [m]
+    spread: float = Field(default=0.197, gt=0.0, le=10.0)  # erfc width [m]
+    max_range: float = Field(default=1.2, gt=0.0, le=50.0)  # p is 0 beyond this [m]
+    fn: float = Field(default=0.0, ge=0.0, lt=1.0)  # false-negative rate
+    fp: float = Field(default=0.0, ge=0.0, lt=1.0)  # false-positive rate
+    occlusion: bool = False  # walls block the reader (p falls to fp behind a wall)
+
+    @model_validator(mode="after")
+    def _rates(self) -> SensorConfig:
+        if self.fn + self.fp >= 1.0:
+            raise ValueError(f"fn + fp must be < 1 (got {self.fn} + {self.fp})")
+        if self.max_range <= self.r50:
+            raise ValueError(f"max_range ({self.max_range}) must exceed r50 ({self.r50})")
+        return self
+
+
+class FilterConfig(_Frozen):
+    n_particles: int = Field(default=1000, ge=1, le=1_000_000)
+    sigma: float = Field(default=0.15, gt=0.0, le=5.0)  # random-walk std per PF step [m]
+    resample: Literal["always", "ess"] = "always"  # the paper resamples at every iteration
+    ess_threshold: float = Field(default=0.5, gt=0.0, le=1.0)  # fraction of N, for "ess"
+
+
+class CoordinationConfig(_Frozen):
+    p_ini: Point = (-25.0, 0.0)  # DWAA reference positions [m]
+    p_end: Point = (25.0, 0.0)
+
+    @model_validator(mode="after")
+    def _distinct(self) -> CoordinationConfig:
+        if math.dist(self.p_ini, self.p_end) < 1e-9:
+            raise ValueError(f"p_ini and p_end must differ (both are {list(self.p_ini)})")
+        return self
+
+
+class EpisodeConfig(_Frozen):
+    mode: Literal["clear", "find", "track"] = "clear"
+    dt: float = Field(default=0.2, gt=0.0, le=5.0)  # env step = PF period [s]
+    physics_substeps: int = Field(default=4, ge=1, le=100)
+    max_time: float = Field(default=600.0, gt=0.0, le=1e6)  # truncation [s]
+    clear_threshold: float = Field(default=0.01, gt=0.0, lt=1.0)  # belief mass left in access. region
+
+
+class RewardConfig(_Frozen):
+    """Team reward = sum of weighted terms, each per env step."""
+
+    entropy: float = Field(default=1.0, ge=-1e6, le=1e6)  # x decrease of spatial belief entropy [nats]
+    accessible_mass: float = Field(default=10.0, ge=-1e6, le=1e6)  # x decrease of mass in reach
+    detection: float = Field(default=10.0, ge=-1e6, le=1e6)  # per true detection
+    collision: float = Field(default=1.0, ge=-1e6, le=1e6)  # subtracted per contact event
+    time: float = Field(default=0.01, ge=-1e6, le=1e6)  # subtracted per second
+    entropy_cell: float = Field(default=1.0, gt=0.0, le=10.0)  # histogram cell of the entropy [m]
+
+
+class ObservationConfig(_Frozen):
+    cell: float = Field(default=0.5, ge=0.05, le=5.0)  # belief raster cell [m]
+
+
+class ScenarioConfig(_Frozen):
+    name: str = "custom"
+    description: str = ""
+    map: MapConfig
+    robots: RobotsConfig
+    target: TargetConfig
+    sensor: SensorConfig = SensorConfig()
+    filter: FilterConfig = FilterConfig()
+    coordination: CoordinationConfig = CoordinationConfig()
+    episode: EpisodeConfig = EpisodeConfig()
+    reward: RewardConfig = RewardConfig()
+    observation: ObservationConfig = ObservationConfig()
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> ScenarioConfig:
+        rooms = {r.name: r for r in self.map.rooms}
+        if len(self.robots.starts) < self.robots.count:
+            raise ValueError(
+                f"robots.starts has {len(self.robots.starts)} entries but robots.count is "
+                f"{self.robots.count}: give at least one start per robot"
+            )
+        for name in self.target.start_rooms:
+            if name not in rooms:
+                raise ValueError(f"target.start_rooms: unknown room '{name}', rooms are "
+                                 f"{sorted(rooms)}")
+        r = self.robots.radius
+        accessible = [room for room in self.map.rooms if room.accessible]
+        starts = self.robots.starts[: self.robots.count]
+        for k, (x, y) in enumerate(starts):
+            if not any(rm.x[0] + r <= x <= rm.x[1] - r and rm.y[0] + r <= y <= rm.y[1] - r
+                       for rm in accessible):
+                raise ValueError(
+                    f"robots.starts[{k}] = {[x, y]} is not inside an accessible room with "
+                    f"{r} m (the robot radius) clear of its walls; accessible rooms: "
+                    + ", ".join(f"{rm.name} x={list(rm.x)} y={list(rm.y)}" for rm in accessible)
+                )
+            for j in range(k):
+                if math.dist((x, y), starts[j]) < 2 * r:
+                    raise ValueError(f"robots.starts[{k}] overlaps robots.starts[{j}] "
+                                     f"(centres closer than 2 x radius = {2 * r} m)")
+        return self
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def config_dir() -> Path:
+    """The shipped ``configs/`` folder: inside the wheel, or at the repository root."""
+    packaged = Path(str(resources.files("acp_env"))) / "configs"
+    if packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parent.parent / "configs"
+
+
+def list_scenarios() -> list[str]:
+    """Names of the shipped scenarios."""
+    return sorted(p.stem for p in (config_dir() / "scenarios").glob("*.yaml"))
+
+
+def _set_dotted(data: dict[str, Any], path: str, value: Any) -> None:
+    keys = path.replace("__", ".").split(".")
+    node: Any = data
+    for depth, key in enumerate(keys):
+        last = depth == len(keys) - 1
+        where = ".".join(keys[:depth]) or "<root>"
+        if isinstance(node, list):
+            if not key.isdigit() or int(key) >= len(node):
+                raise ScenarioError(f"override '{path}': '{key}' is not an index of {where} "
+                                    f"(a list of {len(node)})")
+            if last:
+                node[int(key)] = value
+            else:
+                node = node[int(key)]
+        elif isinstance(node, dict):
+            if last:
+                node[key] = value
+            else:
+                node = node.setdefault(key, {})
+        else:
+            raise ScenarioError(f"override '{path}': {where} is a value, not a block")
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any] | None) -> dict[str, Any]:
+    """A deep copy of raw scenario data with dotted-path overrides applied (``robots.count``)."""
+    out = copy.deepcopy(dict(data))
+    for path, value in (overrides or {}).items():
+        _set_dotted(out, path, value)
+    return out
+
+
+def format_validation_error(err: ValidationError, label: str) -> str:
+    lines = [f"{label} is invalid:"]
+    for e in err.errors():
+        loc = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in e["loc"]).lstrip(".")
+        msg = e["msg"].removeprefix("Value error, ")
+        got = "" if e["type"] in {"value_error", "missing"} else f" (got {e.get('input')!r})"
+        lines.append(f"  {loc or '<root>'}: {msg}{got}")
+    return "\n".join(lines)
+
+
+def load_scenario(
+    scenario: str | Path | Mapping[str, Any] | ScenarioConfig,
+    overrides: Mapping[str, Any] | None = None,
+) -> ScenarioConfig:
+    """Load and validate a scenario by shipped name, YAML path or raw mapping.
+
+    ``overrides`` maps dotted paths to values (``{"robots.count": 3}``; ``__`` also separates).
+    Raises :class:`ScenarioError` naming every bad field.
+    """
+    if isinstance(scenario, ScenarioConfig):
+        if not overrides:
+            return scenario
+        data: Mapping[str, Any] = scenario.model_dump(mode="python")
+        label = f"scenario '{scenario.name}'"
+    elif isinstance(scenario, Mapping):
+        data, label = scenario, "scenario"
+    else:
+        path = Path(scenario)
+        if path.suffix not in {".yaml", ".yml"}:
+            path = config_dir() / "scenarios" / f"{scenario}.yaml"
+            if not path.is_file():
+                raise ScenarioError(f"unknown scenario '{scenario}': shipped scenarios are "
+                                    f"{list_scenarios()}, or give a path to a .yaml file")
+        elif not path.is_file():
+            raise ScenarioError(f"scenario file not found: {path}")
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise ScenarioError(f"scenario file {path} is not valid YAML: {exc}") from None
+        if not isinstance(data, Mapping):
+            raise ScenarioError(f"scenario file {path} must hold a mapping of blocks, "
+                                f"got {type(data).__name__}")
+        label = f"scenario '{data.get('name', path.stem)}'"
+    raw = apply_overrides(data, overrides)
+    try:
+        return ScenarioConfig.model_validate(raw)
+    except ValidationError as err:
+        raise ScenarioError(format_validation_error(err, label)) from None

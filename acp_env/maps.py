@@ -1,0 +1,347 @@
+"""Floor plans: rooms, walls, doors, robot-only barriers, and the rasters planners use.
+
+Geometry (metres, world frame, x right, y up):
+
+* A room is an axis-aligned rectangle of free space (its interior). Its walls are rectangles of
+  ``wall_thickness`` just outside each side. Two rooms must be at least one wall thickness apart.
+* A door joins two rooms through the gap between them: a rectangle of free space spanning the gap,
+  ``width`` wide, centred at ``at`` along the shared wall. The gap must be between one and two wall
+  thicknesses, so the two rooms' walls close it everywhere but at the door.
+* Free space ("valid", where the target and the particles may be) = rooms ∪ doors.
+  Accessible space (where robots may be; its belief mass defines "clear") = accessible rooms ∪
+  doors between two accessible rooms. The other doors carry a robot-only barrier.
+
+Exact point tests are vectorised: each raster cell stores the (at most two) free rectangles that
+overlap it, so ``is_valid`` costs a handful of array operations whatever the number of rooms (a
+point exactly on a cell-aligned boundary may count on either side).
+Rasters (row = y, column = x, cell ``(r, c)`` centred at ``origin + (c + ½, r + ½)·cell``):
+``valid`` and ``accessible`` (cell centre inside), ``clearance`` (distance from the cell centre to
+the nearest place robots cannot be, [m]).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from acp_env.config import MapConfig, ScenarioError
+
+__all__ = ["Door", "FloorPlan", "Rect"]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class Rect:
+    """Axis-aligned rectangle ``[x0, x1] × [y0, y1]`` [m]."""
+
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+
+    @property
+    def area(self) -> float:
+        return (self.x1 - self.x0) * (self.y1 - self.y0)
+
+    @property
+    def center(self) -> tuple[float, float]:
+        return (0.5 * (self.x0 + self.x1), 0.5 * (self.y0 + self.y1))
+
+    def contains(self, points: FloatArray) -> BoolArray:
+        x, y = points[:, 0], points[:, 1]
+        return (x >= self.x0) & (x <= self.x1) & (y >= self.y0) & (y <= self.y1)
+
+
+@dataclass(frozen=True)
+class Door:
+    """A door between rooms ``a`` and ``b`` (room indices); ``rect`` spans the wall gap."""
+
+    a: int
+    b: int
+    rect: Rect
+    vertical: bool  # True: the wall runs along y (rooms side by side in x)
+    robot_passable: bool
+
+
+def _subtract_intervals(lo: float, hi: float, cuts: list[tuple[float, float]]) -> list[tuple]:
+    pieces = [(lo, hi)]
+    for c0, c1 in cuts:
+        nxt = []
+        for p0, p1 in pieces:
+            if c1 <= p0 or c0 >= p1:
+                nxt.append((p0, p1))
+                continue
+            if c0 > p0:
+                nxt.append((p0, c0))
+            if c1 < p1:
+                nxt.append((c1, p1))
+        pieces = nxt
+    return [(a, b) for a, b in pieces if b - a > 1e-9]
+
+
+class FloorPlan:
+    """Rooms, doors, walls and rasters of one scenario map. Immutable after construction."""
+
+    def __init__(self, config: MapConfig) -> None:
+        self.config = config
+        self.wall_thickness = t = config.wall_thickness  # [m]
+        self.cell_size = config.cell_size  # [m]
+        self.room_names = [r.name for r in config.rooms]
+        self.rooms = [Rect(r.x[0], r.x[1], r.y[0], r.y[1]) for r in config.rooms]
+        self.room_accessible = np.array([r.accessible for r in config.rooms], dtype=bool)
+        self._check_room_spacing()
+        self.doors = [self._make_door(k, d.rooms, d.at, d.width)
+                      for k, d in enumerate(config.doors)]
+        self.room_doors: list[list[int]] = [[] for _ in self.rooms]
+        for k, door in enumerate(self.doors):
+            self.room_doors[door.a].append(k)
+            self.room_doors[door.b].append(k)
+        self.walls = self._make_walls()
+        self.barriers = [d.rect for d in self.doors if not d.robot_passable]
+
+        # free rectangles: rooms first, then doors; flags per rectangle
+        self.free_rects = self.rooms + [d.rect for d in self.doors]
+        self._free_bounds = np.array([[r.x0, r.x1, r.y0, r.y1] for r in self.free_rects])
+        self._free_accessible = np.concatenate(
+            [self.room_accessible, np.array([d.robot_passable for d in self.doors], dtype=bool)])
+        self._free_room = np.array(
+            list(range(len(self.rooms))) + [-1] * len(self.doors), dtype=np.int64)
+
+        xs = [w.x0 for w in self.walls] + [r.x0 - t for r in self.rooms]
+        xe = [w.x1 for w in self.walls] + [r.x1 + t for r in self.rooms]
+        ys = [w.y0 for w in self.walls] + [r.y0 - t for r in self.rooms]
+        ye = [w.y1 for w in self.walls] + [r.y1 + t for r in self.rooms]
+        self.bounds = Rect(min(xs), max(xe), min(ys), max(ye))  # everything drawn [m]
+        cs = self.cell_size
+        self.origin = np.array([self.bounds.x0, self.bounds.y0])  # lower-left corner [m]
+        self.shape = (math.ceil((self.bounds.y1 - self.bounds.y0) / cs),
+                      math.ceil((self.bounds.x1 - self.bounds.x0) / cs))  # (rows, cols)
+        self._build_rasters()
+
+    # ------------------------------------------------------------------ construction
+
+    def _check_room_spacing(self) -> None:
+        t = self.wall_thickness
+        for i, a in enumerate(self.rooms):
+            for j in range(i):
+                b = self.rooms[j]
+                gx = max(b.x0 - a.x1, a.x0 - b.x1)
+                gy = max(b.y0 - a.y1, a.y0 - b.y1)
+                if max(gx, gy) < t - 1e-9:
+                    raise ScenarioError(
+                        f"map.rooms: rooms '{self.room_names[j]}' and '{self.room_names[i]}' are "
+                        f"closer than the wall thickness {t} m (they must not overlap and need "
+                        f"room for a wall between them)")
+
+    def _make_door(self, k: int, names: tuple[str, str], at: float, width: float) -> Door:
+        ia, ib = self.room_names.index(names[0]), self.room_names.index(names[1])
+        a, b = self.rooms[ia], self.rooms[ib]
+        t, half = self.wall_thickness, 0.5 * width
+        where = f"map.doors[{k}] ({names[0]}-{names[1]})"
+        if b.x0 >= a.x1 or a.x0 >= b.x1:  # side by side in x: vertical wall, `at` is y
+            left, right = (a, b) if b.x0 >= a.x1 else (b, a)
+            gap, lo, hi = right.x0 - left.x1, max(a.y0, b.y0), min(a.y1, b.y1)
+            rect = Rect(left.x1, right.x0, at - half, at + half)
+            vertical, axis = True, "y"
+        elif b.y0 >= a.y1 or a.y0 >= b.y1:
+            low, high = (a, b) if b.y0 >= a.y1 else (b, a)
+            gap, lo, hi = high.y0 - low.y1, max(a.x0, b.x0), min(a.x1, b.x1)
+            rect = Rect(at - half, at + half, low.y1, high.y0)
+            vertical, axis = False, "x"
+        else:
+            raise ScenarioError(f"{where}: the rooms are not side by side")
+        if not t - 1e-9 <= gap <= 2 * t + 1e-9:
+            raise ScenarioError(f"{where}: the rooms are {gap:.3g} m apart; a door needs the gap "
+                                f"between them to be one to two wall thicknesses ({t}-{2 * t} m)")
+        if at - half < lo - 1e-9 or at + half > hi + 1e-9:
+            raise ScenarioError(f"{where}: opening {axis}=[{at - half:.3g}, {at + half:.3g}] must "
+                                f"lie within the shared wall {axis}=[{lo:.3g}, {hi:.3g}]")
+        passable = bool(self.room_accessible[ia] and self.room_accessible[ib])
+        return Door(ia, ib, rect, vertical, passable)
+
+    def _make_walls(self) -> list[Rect]:
+        t = self.wall_thickness
+        walls: list[Rect] = []
+        for room in self.rooms:
+            sides = [  # (fixed span, along-axis interval, is the wall vertical)
+                ((room.x0 - t, room.x0), (room.y0 - t, room.y1 + t), True),
+                ((room.x1, room.x1 + t), (room.y0 - t, room.y1 + t), True),
+                ((room.y0 - t, room.y0), (room.x0, room.x1), False),
+                ((room.y1, room.y1 + t), (room.x0, room.x1), False),
+            ]
+            for (f0, f1), (lo, hi), vertical in sides:
+                cuts = []
+                for door in self.doors:
+                    d = door.rect
+                    if vertical == door.vertical:
+                        span = (d.x0, d.x1) if vertical else (d.y0, d.y1)
+                        if span[0] < f1 - 1e-9 and span[1] > f0 + 1e-9:
+                            cuts.append((d.y0, d.y1) if vertical else (d.x0, d.x1))
+                for p0, p1 in _subtract_intervals(lo, hi, sorted(cuts)):
+                    walls.append(Rect(f0, f1, p0, p1) if vertical else Rect(p0, p1, f0, f1))
+        return walls
+
+    def _build_rasters(self) -> None:
+        rows, cols = self.shape
+        cs = self.cell_size
+        n_free = len(self.free_rects)
+        # up to two free rectangles overlapping each cell with positive area, -1 for none
+        ids = np.full((2, rows, cols), -1, dtype=np.int16)
+        for k, r in enumerate(self.free_rects):
+            c0 = max(int(math.floor((r.x0 - self.origin[0]) / cs + 1e-9)), 0)
+            c1 = min(int(math.ceil((r.x1 - self.origin[0]) / cs - 1e-9)) - 1, cols - 1)
+            r0 = max(int(math.floor((r.y0 - self.origin[1]) / cs + 1e-9)), 0)
+            r1 = min(int(math.ceil((r.y1 - self.origin[1]) / cs - 1e-9)) - 1, rows - 1)
+            block = ids[:, r0:r1 + 1, c0:c1 + 1]
+            first_free = block[0] < 0
+            second_free = ~first_free & (block[1] < 0)
+            if np.any(~first_free & ~second_free):
+                raise ScenarioError("map: more than two free regions meet in one raster cell; "
+                                    "use a smaller map.cell_size")
+            block[1][second_free] = k
+            block[0][first_free] = k
+        assert n_free < np.iinfo(np.int16).max
+        self._cell_ids = ids.reshape(2, -1)
+        # fast path: k where the cell lies wholly inside free rectangle k, -1 where it touches no
+        # free rectangle (wall), -2 where a rectangle edge cuts it (tested exactly per point)
+        interior = np.zeros((rows, cols), dtype=bool)
+        for k, r in enumerate(self.free_rects):
+            c0 = int(math.ceil((r.x0 - self.origin[0]) / cs - 1e-9))
+            c1 = int(math.floor((r.x1 - self.origin[0]) / cs + 1e-9))  # exclusive
+            r0 = int(math.ceil((r.y0 - self.origin[1]) / cs - 1e-9))
+            r1 = int(math.floor((r.y1 - self.origin[1]) / cs + 1e-9))
+            interior[max(r0, 0):max(r1, 0), max(c0, 0):max(c1, 0)] = True
+        label = np.where(ids[0] < 0, -1, -2).astype(np.int16)
+        for edge in (label[0], label[-1], label[:, 0], label[:, -1]):
+            if np.any(edge != -1):
+                raise ScenarioError("map: the raster border must be wall")
+        label[interior & (ids[1] < 0)] = ids[0][interior & (ids[1] < 0)]
+        self._cell_label = label.reshape(-1)
+        centres = self.cell_centers().reshape(-1, 2)
+        self.valid = self.is_valid(centres).reshape(rows, cols)
+        self.accessible = self.is_accessible(centres).reshape(rows, cols)
+        self.clearance = (ndimage.distance_transform_edt(self.accessible) * cs).astype(np.float32)
+        self.accessible_area = float(sum(r.area for r, ok in
+                                         zip(self.free_rects, self._free_accessible) if ok))
+        self.valid_area = float(sum(r.area for r in self.free_rects))
+
+    # ------------------------------------------------------------------ queries
+
+    def cell_centers(self) -> FloatArray:
+        """(rows, cols, 2) cell centres [m]."""
+        rows, cols = self.shape
+        xs = self.origin[0] + (np.arange(cols) + 0.5) * self.cell_size
+        ys = self.origin[1] + (np.arange(rows) + 0.5) * self.cell_size
+        gx, gy = np.meshgrid(xs, ys)
+        return np.stack([gx, gy], axis=-1)
+
+    def world_to_cell(self, points: FloatArray) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """(rows, cols) indices of the cells holding ``points`` (N, 2), clipped to the raster."""
+        pts = np.asarray(points, dtype=np.float64)
+        c = ((pts[..., 0] - self.origin[0]) / self.cell_size).astype(np.intp)
+        r = ((pts[..., 1] - self.origin[1]) / self.cell_size).astype(np.intp)
+        return (np.clip(r, 0, self.shape[0] - 1), np.clip(c, 0, self.shape[1] - 1))
+
+    def free_rect_index(self, points: FloatArray) -> NDArray[np.int64]:
+        """Index into ``free_rects`` of a free rectangle holding each point, or -1 (in a wall)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        rows, cols = self.shape
+        inv = 1.0 / self.cell_size
+        # Points off the raster (and NaN) clamp onto its border cells, which are walls (-1).
+        with np.errstate(invalid="ignore"):
+            u = ((pts[:, 0] - self.origin[0]) * inv).astype(np.intp)
+            v = ((pts[:, 1] - self.origin[1]) * inv).astype(np.intp)
+        np.minimum(np.maximum(u, 0, out=u), cols - 1, out=u)
+        np.minimum(np.maximum(v, 0, out=v), rows - 1, out=v)
+        flat = v * cols + u
+        label = np.take(self._cell_label, flat).astype(np.int64)
+        edge = np.flatnonzero(label == -2)  # cells cut by a rectangle edge: test exactly
+        if len(edge):
+            x, y, f = pts[edge, 0], pts[edge, 1], flat[edge]
+            res = np.full(len(edge), -1, dtype=np.int64)
+            for layer in (1, 0):  # layer 0 wins
+                k = np.take(self._cell_ids[layer], f).astype(np.int64)
+                b = self._free_bounds[np.maximum(k, 0)]
+                hit = (k >= 0) & (x >= b[:, 0]) & (x <= b[:, 1]) & (y >= b[:, 2]) & (y <= b[:, 3])
+                res[hit] = k[hit]
+            label[edge] = res
+        return label
+
+    def rect_accessible(self, rect_index: NDArray[np.int64]) -> BoolArray:
+        """(N,) True where a ``free_rect_index`` result is in robot-accessible space."""
+        return (rect_index >= 0) & np.take(self._free_accessible, np.maximum(rect_index, 0))
+
+    def is_valid(self, points: FloatArray) -> BoolArray:
+        """(N,) True where a point is inside some room or door (not in a wall, not outside)."""
+        return self.free_rect_index(points) >= 0
+
+    def is_accessible(self, points: FloatArray) -> BoolArray:
+        """(N,) True where robots may be: accessible rooms and the doors between them."""
+        return self.rect_accessible(self.free_rect_index(points))
+
+    def room_of(self, points: FloatArray) -> NDArray[np.int64]:
+        """(N,) room index of each point, -1 in a doorway or a wall."""
+        k = self.free_rect_index(points)
+        return np.where(k >= 0, self._free_room[np.maximum(k, 0)], -1)
+
+    def clearance_at(self, points: FloatArray) -> NDArray[np.float32]:
+        """(N,) distance [m] from each point's cell to the nearest place robots cannot be."""
+        r, c = self.world_to_cell(points)
+        return self.clearance[r, c]
+
+    def segments_free(self, starts: FloatArray, ends: FloatArray, spacing: float | None = None,
+                      assume_valid_starts: bool = False) -> BoolArray:
+        """(N,) True where the segment start→end stays in free space (crosses no wall).
+
+        Both ends are tested exactly; points in between every ``spacing`` (default half the wall
+        thickness, so no wall can be crossed between two samples). Segments shorter than the wall
+        thickness can only clip a door jamb, never cross a wall, so they need no inner samples.
+        ``assume_valid_starts`` skips the test of the starts (particles are always valid).
+        """
+        starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
+        ends = np.asarray(ends, dtype=np.float64).reshape(-1, 2)
+        ok = self.is_valid(ends) if assume_valid_starts else (self.is_valid(ends) &
+                                                               self.is_valid(starts))
+        return self.inner_free(starts, ends, ok, spacing)
+
+    def inner_free(self, starts: FloatArray, ends: FloatArray, ok: BoolArray,
+                   spacing: float | None = None, same_rect: BoolArray | None = None,
+                   ) -> BoolArray:
+        """``ok`` (N,) with the segments whose inner samples hit a wall set to False (in place).
+
+        ``same_rect`` (N,) marks segments known to start and end in one free rectangle: they are
+        free (rectangles are convex) and need no inner samples.
+        """
+        step = spacing if spacing is not None else 0.5 * self.wall_thickness
+        delta = ends - starts
+        length2 = delta[:, 0] * delta[:, 0] + delta[:, 1] * delta[:, 1]
+        candidates = ok & (length2 >= self.wall_thickness**2)
+        if same_rect is not None:
+            candidates &= ~same_rect
+        long = np.flatnonzero(candidates)
+        if len(long):
+            n_inner = int(math.ceil(math.sqrt(float(length2[long].max())) / step))
+            fractions = np.arange(1, n_inner) / n_inner
+            pts = starts[long, None, :] + fractions[None, :, None] * delta[long, None, :]
+            inner = self.is_valid(pts.reshape(-1, 2)).reshape(len(long), -1)
+            ok[long] = inner.all(axis=1)
+        return ok
+
+    def sample_free(self, n: int, rng: np.random.Generator, accessible_only: bool = False,
+                    ) -> FloatArray:
+        """(n, 2) points uniform over free space (or the accessible part) [m]."""
+        sel = self._free_accessible if accessible_only else np.ones(len(self.free_rects), bool)
+        idx = np.flatnonzero(sel)
+        b = self._free_bounds[idx]
+        areas = (b[:, 1] - b[:, 0]) * (b[:, 3] - b[:, 2])
+        pick = idx[rng.choice(len(idx), size=n, p=areas / areas.sum())]
+        bb = self._free_bounds[pick]
+        u = rng.random((n, 2))
+        return np.stack([bb[:, 0] + u[:, 0] * (bb[:, 1] - bb[:, 0]),
+                         bb[:, 2] + u[:, 1] * (bb[:, 3] - bb[:, 2])], axis=1)

@@ -1,0 +1,135 @@
+"""The RFID reader: an isotropic detection model with false-negative and false-positive rates.
+
+``p(d) = ½·erfc((d − r50) / (√2·spread))`` for ``d < max_range`` and 0 beyond — the paper's Fig. 4
+(2×2 m image: r50 ≈ 0.64 m, spread ≈ 0.20 m, p ≈ 0.03 at 1 m). With rates ``fn`` and ``fp``::
+
+    P(z = True | target at x) = fp + (1 − fp − fn) · p(|x − robot|)
+
+With ``occlusion`` a wall between reader and tag drops ``p`` to 0 (the reading is then a false
+positive at rate ``fp`` or nothing). Every function is vectorised over points.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import erfc
+
+from acp_env.config import SensorConfig
+from acp_env.maps import FloorPlan
+
+__all__ = ["RFIDSensor"]
+
+FloatArray = NDArray[np.float64]
+
+
+class RFIDSensor:
+    """Detection model of one RFID reader; the same model for every robot."""
+
+    def __init__(self, config: SensorConfig, floorplan: FloorPlan | None = None) -> None:
+        self.config = config
+        self.r50 = config.r50  # [m]
+        self.spread = config.spread  # [m]
+        self.max_range = config.max_range  # [m]
+        self.fn = config.fn
+        self.fp = config.fp
+        self.occlusion = config.occlusion
+        self.floorplan = floorplan
+        if self.occlusion and floorplan is None:
+            raise ValueError("RFIDSensor: occlusion=True needs the floorplan")
+        self._scale = 1.0 / (math.sqrt(2.0) * self.spread)
+
+    def profile(self, distances: FloatArray) -> FloatArray:
+        """p(d) of the ideal reader, (N,) in [0, 1]; 0 from ``max_range`` on."""
+        d = np.asarray(distances, dtype=np.float64)
+        return np.where(d < self.max_range, 0.5 * erfc((d - self.r50) * self._scale), 0.0)
+
+    def _visible(self, robot_xy: FloatArray, points: FloatArray) -> NDArray[np.bool_]:
+        assert self.floorplan is not None
+        starts = np.broadcast_to(robot_xy, points.shape)
+        return self.floorplan.segments_free(starts, points, spacing=0.1)
+
+    def detection_probability(self, robot_xy: FloatArray, points: FloatArray) -> FloatArray:
+        """P(z=True | target at each point) for a reader at ``robot_xy`` (2,); points (N, 2) [m].
+
+        Only points within ``max_range`` are evaluated (the rest get ``fp``).
+        """
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        rxy = np.asarray(robot_xy, dtype=np.float64).reshape(2)
+        out = np.full(len(pts), self.fp)
+        near, dist = self.in_range(rxy, pts)
+        if len(near):
+            p = self.profile(dist)
+            if self.occlusion:
+                p = p * self._visible(rxy, pts[near])
+            out[near] = self.fp + (1.0 - self.fp - self.fn) * p
+        return out
+
+    def in_range(self, robot_xy: FloatArray, points: FloatArray
+                 ) -> tuple[NDArray[np.intp], FloatArray]:
+        """Indices of the points closer than ``max_range`` to ``robot_xy`` and their distances."""
+        dx = points[:, 0] - robot_xy[0]
+        dy = points[:, 1] - robot_xy[1]
+        r = self.max_range
+        box = np.flatnonzero((np.abs(dx) < r) & (np.abs(dy) < r))
+        d = np.hypot(dx[box], dy[box])
+        keep = d < r
+        return box[keep], d[keep]
+
+    def in_range_many(self, robot_xy: FloatArray, points: FloatArray,
+                      ) -> list[tuple[NDArray[np.intp], FloatArray]]:
+        """``in_range`` for each of ``robot_xy`` (m, 2), culling all robots in one pass."""
+        r2 = self.max_range**2
+        dx = points[None, :, 0] - robot_xy[:, 0, None]
+        dy = points[None, :, 1] - robot_xy[:, 1, None]
+        d2 = dx * dx
+        d2 += dy * dy
+        out = []
+        for i, row in enumerate(d2 < r2):
+            near = np.flatnonzero(row)
+            out.append((near, np.sqrt(np.take(d2[i], near))))
+        return out
+
+    def log_likelihood_at(self, distances: FloatArray, reading: bool, robot_xy: FloatArray,
+                          points: FloatArray) -> tuple[FloatArray, float]:
+        """Log-likelihood of ``reading`` for in-range hypotheses ``points`` at ``distances``.
+
+        Returns ``(values, rest)``: ``values`` (n,) for these points and ``rest``, the value for
+        every target out of range (``log fp`` for a positive reading, ``log(1 - fp)`` else).
+        """
+        p_det = self.profile(distances)
+        if self.occlusion and len(points):
+            p_det = p_det * self._visible(robot_xy, points)
+        p_true = self.fp + (1.0 - self.fp - self.fn) * p_det
+        values, rest = (p_true, self.fp) if reading else (1.0 - p_true, 1.0 - self.fp)
+        with np.errstate(divide="ignore"):
+            return np.log(values), (math.log(rest) if rest > 0 else -math.inf)
+
+    def log_likelihood(self, robot_xy: FloatArray, points: FloatArray, reading: bool,
+                       ) -> tuple[NDArray[np.intp], FloatArray, float]:
+        """Log-likelihood of ``reading`` for target hypotheses ``points``, culled to the range.
+
+        Returns ``(indices, values, rest)``: the log-likelihood is ``values`` at ``indices`` and
+        ``rest`` (the value for a target out of range) everywhere else.
+        """
+        rxy = np.asarray(robot_xy, dtype=np.float64).reshape(2)
+        near, dist = self.in_range(rxy, points)
+        values, rest = self.log_likelihood_at(dist, reading, rxy, points[near])
+        return near, values, rest
+
+    def sample(self, robot_xy: FloatArray, target_xy: FloatArray, rng: np.random.Generator
+               ) -> tuple[bool, bool]:
+        """Draw one reading for the true target; returns ``(reading, true_detection)``.
+
+        A true detection is a positive reading caused by the tag (not a false positive).
+        """
+        rxy = np.asarray(robot_xy, dtype=np.float64).reshape(2)
+        txy = np.asarray(target_xy, dtype=np.float64).reshape(1, 2)
+        p = float(self.profile(np.array([math.dist(rxy, txy[0])]))[0])
+        if self.occlusion and p > 0 and not self._visible(rxy, txy)[0]:
+            p = 0.0
+        u = rng.random()
+        p_tag = (1.0 - self.fp - self.fn) * p
+        return bool(u < p_tag + self.fp), bool(u < p_tag)
