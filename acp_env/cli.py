@@ -1,0 +1,160 @@
+"""The ``acp`` command line: demo, render, bench, eval, plot and train.
+
+Every subcommand turns bad input (a bad scenario field, an unknown method) into one clean
+message on stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from acp_env.config import ScenarioError
+
+__all__ = ["main"]
+
+
+def _parse_sets(items: Sequence[str] | None) -> dict[str, Any]:
+    """``["robots.count=3", "episode.mode=find"]`` -> overrides (values parsed as YAML)."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. robots.count=3")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
+def _method_options(items: Sequence[str] | None) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--option {item!r}: expected NAME=VALUE, e.g. horizon=20")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
+def _run_and_record(scenario: str, method: str, seed: int, overrides: dict[str, Any],
+                    options: dict[str, Any], out: Path | None, frame_every: int,
+                    fps: int) -> dict[str, Any]:
+    import acp_env
+    from acp_env.policies import make_policy
+    from acp_env.rollout import run_episode
+
+    env = acp_env.parallel_env(scenario, render_mode="rgb_array" if out else None, **overrides)
+    policy = make_policy(method, env, **options)
+    result = run_episode(env, policy, seed=seed, frame_every=frame_every if out else 0)
+    if out is not None:
+        from acp_env.render import save_gif
+
+        out.parent.mkdir(parents=True, exist_ok=True)
+        save_gif(result.frames, out, fps=fps)
+    env.close()
+    return result.metrics
+
+
+def _print_metrics(metrics: dict[str, Any]) -> None:
+    width = max(len(k) for k in metrics)
+    for key, value in metrics.items():
+        if isinstance(value, float):
+            text = "—" if math.isnan(value) else f"{value:.4g}"
+        else:
+            text = str(value)
+        print(f"  {key:<{width}}  {text}")
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from acp_env.policies import available_policies
+
+    method = args.method or ("pf_dwaa" if "pf_dwaa" in available_policies() else "random")
+    out = None if args.no_gif else Path(args.out)
+    print(f"acp demo: {args.scenario}, method {method}, seed {args.seed}")
+    metrics = _run_and_record(args.scenario, method, args.seed, _parse_sets(args.set),
+                              _method_options(args.option), out, args.frame_every, args.fps)
+    _print_metrics(metrics)
+    if out is not None:
+        print(f"animation: {out}")
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    metrics = _run_and_record(args.scenario, args.method, args.seed, _parse_sets(args.set),
+                              _method_options(args.option), out, args.frame_every, args.fps)
+    _print_metrics(metrics)
+    print(f"animation: {out}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from acp_env.bench import run_bench
+
+    run_bench(quick=args.quick, out=Path(args.out) if args.out else None)
+    return 0
+
+
+def _episode_args(p: argparse.ArgumentParser, scenario_default: str | None) -> None:
+    if scenario_default is None:
+        p.add_argument("scenario", help="shipped scenario name or path to a scenario YAML")
+    else:
+        p.add_argument("--scenario", default=scenario_default,
+                       help="shipped scenario name or YAML path (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="episode seed (default: %(default)s)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="scenario override by dotted path, e.g. --set robots.count=3 (repeatable)")
+    p.add_argument("--option", action="append", metavar="NAME=VALUE",
+                   help="policy keyword option, e.g. --option horizon=20 (repeatable)")
+    p.add_argument("--frame-every", type=int, default=2,
+                   help="keep one frame every N env steps (default: %(default)s)")
+    p.add_argument("--fps", type=int, default=10, help="GIF frame rate (default: %(default)s)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="acp", description="Active cooperative perception: multi-robot search with a "
+                                "shared particle filter, the paper's DWAA planners and RL.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("demo", help="run PF-DWAA on two_rooms, print its metrics, write a GIF")
+    _episode_args(p, "two_rooms")
+    p.add_argument("--method", default=None, help="policy (default: pf_dwaa, or random if the "
+                                                  "baselines are not installed)")
+    p.add_argument("--out", default="demo.gif", help="GIF path (default: %(default)s)")
+    p.add_argument("--no-gif", action="store_true", help="do not render")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("render", help="run one episode of a method and write an animated GIF")
+    _episode_args(p, None)
+    p.add_argument("--method", default="random", help="registered policy (default: random)")
+    p.add_argument("--out", default="episode.gif", help="GIF path (default: %(default)s)")
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("bench", help="measure env, particle filter and planner speed")
+    p.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
+    p.add_argument("--out", default=None, help="write the records as JSON to this file")
+    p.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (ScenarioError, ValueError, FileNotFoundError) as exc:
+        print(f"acp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"acp {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

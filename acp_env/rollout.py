@@ -1,0 +1,62 @@
+"""Run one episode of a policy in an env: the loop shared by the CLI and the evaluation runner."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from acp_env.env import ACPParallelEnv
+from acp_env.policies import Policy
+
+__all__ = ["EpisodeResult", "run_episode"]
+
+
+@dataclass
+class EpisodeResult:
+    """Metrics of one episode (env metrics, then the policy's), and frames if rendered."""
+
+    metrics: dict[str, Any]
+    frames: list[NDArray[np.uint8]] = field(default_factory=list)
+    rewards: float = 0.0
+
+
+def run_episode(env: ACPParallelEnv, policy: Policy, seed: int, frame_every: int = 0,
+                ) -> EpisodeResult:
+    """Reset ``env`` and ``policy`` with ``seed`` and step until termination or truncation.
+
+    ``frame_every > 0`` keeps ``env.render()`` every that many steps (needs ``rgb_array``).
+    """
+    observations, infos = env.reset(seed=seed)
+    policy.reset(seed=seed)
+    frames: list[NDArray[np.uint8]] = []
+    total = 0.0
+    start = time.perf_counter()
+    last_infos = infos
+    while env.agents:
+        if frame_every and env.steps % frame_every == 0:
+            frames.append(_frame(env))
+        actions = policy.act(observations, infos)
+        observations, rewards, _, _, infos = env.step(actions)
+        total += sum(rewards.values()) / max(len(rewards), 1)
+        last_infos = infos or last_infos
+    if frame_every:
+        frames.append(_frame(env))
+    metrics = dict(next(iter(last_infos.values()))["episode"]) if last_infos else \
+        env.episode_metrics()
+    metrics["wall_time_s"] = time.perf_counter() - start
+    policy_metrics = getattr(policy, "metrics", None)
+    if callable(policy_metrics):
+        metrics.update(policy_metrics())
+    metrics["team_return"] = total
+    return EpisodeResult(metrics, frames, total)
+
+
+def _frame(env: ACPParallelEnv) -> NDArray[np.uint8]:
+    frame = env.render()
+    if frame is None:
+        raise ValueError("frames need an env made with render_mode='rgb_array'")
+    return frame
