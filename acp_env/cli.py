@@ -1,4 +1,8 @@
-"""The ``acp`` command line: demo, render, bench, eval, plot and train.
+"""The ``acp`` command line: demo, render, bench, eval, plot, and commands of other packages.
+
+Other packages add subcommands through the entry-point group ``acp_env.commands`` (a callable
+that receives argparse's subparsers and registers its parser with ``set_defaults(func=...)``,
+``func(args) -> int``); ``acp train`` comes from ``train`` this way.
 
 Every subcommand turns bad input (a bad scenario field, an unknown method) into one clean
 message on stderr and exit status 2, never a traceback.
@@ -10,6 +14,7 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
+from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
@@ -140,6 +145,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
     p.add_argument("--out", default=None, help="write the records as JSON to this file")
     p.set_defaults(func=cmd_bench)
+
+    # subcommands of other packages (e.g. `acp train` from train/), found by entry point so
+    # that acp_env imports none of them: each is a callable taking the subparsers object
+    for ep in sorted(entry_points(group="acp_env.commands"), key=lambda e: e.name):
+        ep.load()(sub)
     return parser
 
 

@@ -20,7 +20,7 @@ import math
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args, get_origin
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -277,12 +277,38 @@ def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any] | None
     return out
 
 
-def format_validation_error(err: ValidationError, label: str) -> str:
+def _block_keys(model: type[BaseModel], loc: tuple[int | str, ...]) -> list[str] | None:
+    """Field names of the block at ``loc`` (a validation error location) inside ``model``."""
+    node: Any = model
+    for key in loc:
+        if isinstance(key, int):
+            continue  # a list item: the list's item type was unwrapped below
+        if not (isinstance(node, type) and issubclass(node, BaseModel)) or \
+                key not in node.model_fields:
+            return None
+        node = node.model_fields[key].annotation
+        while get_origin(node) in (list, tuple):
+            node = get_args(node)[0]
+    if isinstance(node, type) and issubclass(node, BaseModel):
+        return list(node.model_fields)
+    return None
+
+
+def format_validation_error(err: ValidationError, label: str,
+                            model: type[BaseModel] | None = None) -> str:
+    """One line per error, ``path: what is wrong (got value)``.
+
+    With ``model`` (the validated class), an unknown key also lists the keys its block accepts.
+    """
     lines = [f"{label} is invalid:"]
     for e in err.errors():
         loc = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in e["loc"]).lstrip(".")
         msg = e["msg"].removeprefix("Value error, ")
         got = "" if e["type"] in {"value_error", "missing"} else f" (got {e.get('input')!r})"
+        keys = _block_keys(model, e["loc"][:-1]) if model and e["type"] == "extra_forbidden" \
+            else None
+        if keys is not None:
+            msg, got = "unknown key", f"{got}; expected one of: {', '.join(keys)}"
         lines.append(f"  {loc or '<root>'}: {msg}{got}")
     return "\n".join(lines)
 
@@ -324,4 +350,4 @@ def load_scenario(
     try:
         return ScenarioConfig.model_validate(raw)
     except ValidationError as err:
-        raise ScenarioError(format_validation_error(err, label)) from None
+        raise ScenarioError(format_validation_error(err, label, ScenarioConfig)) from None

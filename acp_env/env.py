@@ -212,6 +212,14 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         return self.world.positions
 
     @property
+    def wall_time_s(self) -> float:
+        """Wall-clock seconds spent in ``step()`` this episode.
+
+        Not part of ``infos`` or :meth:`episode_metrics`: those are reproducible bit for bit.
+        """
+        return self._wall_time
+
+    @property
     def target_position(self) -> NDArray[np.float64]:
         """(2,) true target position [m]. Privileged: for evaluation and rendering only."""
         return self.target.position.copy()
@@ -350,7 +358,6 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             "tracking_error_m": (float(np.mean(self._tracking_errors)) if self._tracking_errors
                                  else nan),
             "pf_collapses": self.belief.n_collapses,
-            "env_wall_time_s": self._wall_time,
         }
 
     def __getstate__(self) -> dict[str, Any]:

@@ -25,6 +25,7 @@ __all__ = ["World"]
 
 ROBOT, WALL = 1, 2  # pymunk collision types
 TURN_RATE = 6.0  # [rad/s] gear joint correction speed towards the commanded heading
+COLLISION_SLOP = 0.01  # [m] overlap the contact solver tolerates (pymunk's 0.1 suits pixels)
 
 
 def _on_robot_robot(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
@@ -54,6 +55,7 @@ class World:
         self.substeps = substeps
         self.space = space = pymunk.Space()
         space.gravity = (0.0, 0.0)
+        space.collision_slop = COLLISION_SLOP
         for rect in floorplan.walls + floorplan.barriers:
             shape = _box(space.static_body, rect)
             shape.collision_type = WALL

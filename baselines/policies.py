@@ -1,0 +1,441 @@
+"""The paper's planners and classic baselines as scripted team policies.
+
+Every policy drives all robots of one env through ``env.step`` with the same action space as a
+learned agent (no teleporting) and obeys :class:`acp_env.policies.Policy`
+(``reset(seed)``, ``act(observations, infos) -> actions``).
+
+=============  ===========================================================================
+name           what each robot does
+=============  ===========================================================================
+pf_dwaa        shared PF → DWAA allocation (its own particle subset) → entropy RRT* → follow
+pf_nodwaa      shared PF, no allocation: entropy RRT* on the whole particle set
+nopf_nodwaa    its own PF fed only by its own readings, no allocation, entropy RRT*
+fixed_area     shared PF, the particles in its fixed region (equal-area cut), entropy RRT*
+lawnmower      boustrophedon sweep of its fixed region, again and again
+greedy         grid route to the densest nearby cluster of its (allocated) particles
+random         (acp_env) a random velocity held for a second
+=============  ===========================================================================
+
+Replanning (paper III-C): every ``replan_period_s`` seconds for the whole team, and at once for
+a robot whose path is done or that is stuck. Allocation happens only at replanning.
+
+The project's addition: when the fixed-depth tree cannot reach any of a robot's particles (the
+best path gains no information: every node is out of sensor range of them), the robot takes a
+grid route towards the nearest of its particles instead of wandering; with ``reach_fallback=False``
+the paper's behaviour (follow the uninformative path) is kept.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from acp_env.belief import ParticleFilter
+from acp_env.env import ACPParallelEnv
+from baselines.allocation import allocate, fixed_area_bounds, fixed_area_owners
+from baselines.navigation import GridRoutes, PathFollower, segment_clear
+from baselines.rrt_star import RRTStarConfig, plan
+
+__all__ = [
+    "EntropyPlannerPolicy",
+    "GreedyPolicy",
+    "LawnmowerPolicy",
+    "ScriptedPolicy",
+    "make_fixed_area",
+    "make_greedy",
+    "make_lawnmower",
+    "make_nopf_nodwaa",
+    "make_pf_dwaa",
+    "make_pf_nodwaa",
+]
+
+FloatArray = NDArray[np.float64]
+Actions = dict[str, NDArray[np.float32]]
+
+
+class ScriptedPolicy:
+    """Base of the scripted policies: one path follower per robot and the replanning clock.
+
+    Subclasses implement :meth:`_plan_team` (the periodic round) and :meth:`_plan_robot`.
+    """
+
+    def __init__(self, env: Any, seed: int | None = None, replan_period_s: float = 2.0,
+                 tolerance: float = 0.35, stuck_time_s: float = 2.0) -> None:
+        if not replan_period_s > 0:
+            raise ValueError(f"replan_period_s must be > 0 [s], got {replan_period_s}")
+        self.env: ACPParallelEnv = env.unwrapped
+        self.replan_period_s = replan_period_s
+        self.tolerance = tolerance
+        self.stuck_time_s = stuck_time_s
+        self.n_robots = self.env.n_robots
+        self.agents = list(self.env.possible_agents)
+        self._seed = seed
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ Policy protocol
+
+    def reset(self, seed: int | None = None) -> None:
+        self.rng = np.random.default_rng(seed if seed is not None else self._seed)
+        self.followers = [PathFollower(self.tolerance, self.stuck_time_s)
+                          for _ in range(self.n_robots)]
+        self._next_round = 0.0
+        self.plan_ms: list[float] = []
+        self.paths: dict[str, FloatArray] = {}
+        self.trees: dict[str, tuple[FloatArray, NDArray[np.int64]]] = {}
+
+    def act(self, observations: dict[str, Any], infos: dict[str, dict[str, Any]]) -> Actions:
+        env = self.env
+        self._observe(infos)
+        positions = env.robot_positions
+        if env.sim_time >= self._next_round - 1e-9:
+            self._plan_team(positions)
+            self._next_round = env.sim_time + self.replan_period_s
+        else:
+            for i, follower in enumerate(self.followers):
+                if follower.done or follower.stuck():
+                    self._timed_plan(i, positions)
+        if env.render_mode is not None:
+            self._annotate()
+        return {agent: self.followers[self.agents.index(agent)].command(
+                    positions[self.agents.index(agent)], env.dt).astype(np.float32)
+                for agent in observations}
+
+    def metrics(self) -> dict[str, Any]:
+        """Policy-side episode metrics (merged into the evaluation row)."""
+        times = np.asarray(self.plan_ms)
+        return {
+            "mean_plan_ms": float(times.mean()) if len(times) else math.nan,
+            "p95_plan_ms": float(np.percentile(times, 95)) if len(times) else math.nan,
+            "n_plans": len(times),
+        }
+
+    # ------------------------------------------------------------------ hooks
+
+    def _observe(self, infos: dict[str, dict[str, Any]]) -> None:
+        """Called first in every act (after each env step); e.g. to update private beliefs."""
+
+    def _plan_team(self, positions: FloatArray) -> None:
+        for i in range(self.n_robots):
+            self._timed_plan(i, positions)
+
+    def _timed_plan(self, i: int, positions: FloatArray) -> None:
+        t0 = time.perf_counter()
+        path = self._plan_robot(i, positions)
+        self.plan_ms.append(1e3 * (time.perf_counter() - t0))
+        self.followers[i].set_path(path)
+        self.paths[self.agents[i]] = path
+
+    def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
+        raise NotImplementedError
+
+    def _owners(self) -> NDArray[np.int64] | None:
+        """Robot index per particle of the shared belief for drawing, or None."""
+        return None
+
+    def _annotate(self) -> None:
+        owners = self._owners()
+        kw: dict[str, Any] = {"paths": dict(self.paths), "trees": dict(self.trees)}
+        if owners is not None:
+            kw["particle_owners"] = owners
+        self.env.annotate(**kw)
+
+
+class EntropyPlannerPolicy(ScriptedPolicy):
+    """The paper's planners: (allocated) particles → entropy fixed-depth RRT* → follow.
+
+    ``allocation``: ``"dwaa"`` (paper III-C; ``variant`` ``"paper"`` or ``"consistent"``),
+    ``"none"`` or ``"fixed_area"``. ``belief``: ``"shared"`` (the env's PF, fed by every robot)
+    or ``"own"`` (each robot its own PF fed only by its own readings). ``horizon`` is the
+    paper's maximum path size K; ``step`` [m] the tree's steering step; ``n_iterations`` the
+    tree's sampling budget.
+    """
+
+    def __init__(self, env: Any, seed: int | None = None, *,
+                 allocation: Literal["dwaa", "none", "fixed_area"] = "dwaa",
+                 belief: Literal["shared", "own"] = "shared",
+                 variant: Literal["paper", "consistent"] = "paper",
+                 horizon: int = 20, step: float = 1.0, n_iterations: int = 200,
+                 reach_fallback: bool = True, replan_period_s: float = 2.0,
+                 **follower: Any) -> None:
+        if allocation not in ("dwaa", "none", "fixed_area"):
+            raise ValueError(f"allocation must be 'dwaa', 'none' or 'fixed_area', got {allocation!r}")
+        if belief not in ("shared", "own"):
+            raise ValueError(f"belief must be 'shared' or 'own', got {belief!r}")
+        if variant not in ("paper", "consistent"):
+            raise ValueError(f"variant must be 'paper' or 'consistent', got {variant!r}")
+        if not isinstance(horizon, int) or horizon < 1:
+            raise ValueError(f"horizon (the maximum path size K) must be an integer >= 1, "
+                             f"got {horizon!r}")
+        self.allocation = allocation
+        self.belief_mode = belief
+        self.variant = variant
+        self.rrt = RRTStarConfig(horizon=horizon, step=step, n_iterations=n_iterations)
+        self.reach_fallback = reach_fallback
+        base = env.unwrapped
+        self.radius = base.config.robots.radius
+        self.routes = GridRoutes(base.floorplan, self.radius)
+        coord = base.config.coordination
+        self.p_ini, self.p_end = np.array(coord.p_ini), np.array(coord.p_end)
+        self._bounds = None
+        if allocation == "fixed_area":
+            cells = base.floorplan.cell_centers()[base.floorplan.accessible]
+            self._bounds = fixed_area_bounds(cells, base.n_robots, self.p_ini, self.p_end)
+        super().__init__(env, seed, replan_period_s=replan_period_s, **follower)
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self._subsets: list[NDArray[np.int64]] = [np.zeros(0, np.int64)] * self.n_robots
+        self.overlaps: list[int] = []
+        self.unassigned: list[int] = []
+        self._fresh = True
+        self.own_beliefs: list[ParticleFilter] = []
+        if self.belief_mode == "own":
+            cfg = self.env.config.filter
+            self.own_beliefs = [ParticleFilter(self.env.floorplan, cfg.n_particles, cfg.sigma,
+                                               self.rng, cfg.resample, cfg.ess_threshold)
+                                for _ in range(self.n_robots)]
+
+    def _observe(self, infos: dict[str, dict[str, Any]]) -> None:
+        if self.belief_mode != "own":
+            return
+        if self._fresh:  # reset() takes no reading; the env's shared PF does not update either
+            self._fresh = False
+            return
+        positions = self.env.robot_positions
+        for i, pf in enumerate(self.own_beliefs):
+            reading = bool(infos.get(self.agents[i], {}).get("reading", False))
+            pf.step(positions[i:i + 1], np.array([reading]), self.env.sensor, self.rng)
+
+    def _particles(self, i: int) -> tuple[FloatArray, FloatArray]:
+        if self.belief_mode == "own":
+            pf = self.own_beliefs[i]
+            return pf.positions, pf.weights
+        pf = self.env.belief
+        if self.allocation == "none":
+            return pf.positions, pf.weights
+        idx = self._subsets[i]
+        return pf.positions[idx], pf.weights[idx]
+
+    def _allocate(self, robots: list[int]) -> None:
+        pf = self.env.belief
+        if self.allocation == "dwaa":
+            for i in robots:
+                self._subsets[i] = allocate(pf.positions, pf.weights, self.n_robots, i,
+                                            self.p_ini, self.p_end, self.variant)
+        elif self.allocation == "fixed_area":
+            assert self._bounds is not None
+            owners = fixed_area_owners(pf.positions, self._bounds, self.p_ini, self.p_end)
+            for i in robots:
+                self._subsets[i] = np.flatnonzero(owners == i)
+
+    def _plan_team(self, positions: FloatArray) -> None:
+        if self.allocation != "none" and self.belief_mode == "shared":
+            t0 = time.perf_counter()
+            self._allocate(list(range(self.n_robots)))
+            alloc_ms = 1e3 * (time.perf_counter() - t0) / self.n_robots
+            claims = np.zeros(self.env.belief.n_particles, dtype=np.int64)
+            for idx in self._subsets:
+                claims[idx] += 1
+            self.overlaps.append(int((claims > 1).sum()))
+            self.unassigned.append(int((claims == 0).sum()))
+        else:
+            alloc_ms = 0.0
+        for i in range(self.n_robots):
+            t0 = time.perf_counter()
+            path = self._plan_path(i, positions)
+            self.plan_ms.append(alloc_ms + 1e3 * (time.perf_counter() - t0))
+            self.followers[i].set_path(path)
+            self.paths[self.agents[i]] = path
+
+    def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
+        if self.allocation != "none" and self.belief_mode == "shared":
+            self._allocate([i])
+        return self._plan_path(i, positions)
+
+    def _plan_path(self, i: int, positions: FloatArray) -> FloatArray:
+        pts, w = self._particles(i)
+        sigma = self.env.config.filter.sigma
+        result = plan(positions[i], pts, w, self.env.floorplan, self.env.sensor, sigma,
+                      self.radius, self.rrt, self.rng)
+        if self.env.render_mode is not None:
+            self.trees[self.agents[i]] = (result.nodes, result.parents)
+        path = result.path
+        if self.reach_fallback and len(pts) and not result.informative:
+            path = self._route_to_mass(positions[i], pts, w)
+        return path[1:] if len(path) > 1 else path
+
+    def _route_to_mass(self, start: FloatArray, pts: FloatArray, w: FloatArray) -> FloatArray:
+        """Grid route to the particle of the subset with the best weight-to-distance ratio."""
+        d = self.routes.distances_from(start)
+        cells = np.clip(((pts - self.routes.centers[0]) / self.routes.cell + 0.5).astype(int),
+                        0, [self.routes.cols - 1, self.routes.rows - 1])
+        dist = d[cells[:, 1] * self.routes.cols + cells[:, 0]]
+        reachable = np.isfinite(dist) & (w > 0)
+        if not reachable.any():  # e.g. all mass behind a barrier: get as close as possible
+            goal = pts[int(np.argmax(w))]
+        else:
+            score = np.where(reachable, w / (1.0 + dist), -1.0)
+            goal = pts[int(np.argmax(score))]
+        return np.vstack([start, self.routes.route(start, goal)])
+
+    def _owners(self) -> NDArray[np.int64] | None:
+        if self.belief_mode == "own":
+            return None
+        n = self.env.belief.n_particles
+        if self.allocation == "none":
+            return np.full(n, -1, dtype=np.int64)
+        self._allocate(list(range(self.n_robots)))  # indices change at every resampling
+        owners = np.full(n, -1, dtype=np.int64)
+        for i in reversed(range(self.n_robots)):
+            owners[self._subsets[i]] = i
+        return owners
+
+    def metrics(self) -> dict[str, Any]:
+        out = super().metrics()
+        out["max_overlap_particles"] = max(self.overlaps) if self.overlaps else 0
+        out["unassigned_particles"] = max(self.unassigned) if self.unassigned else 0
+        return out
+
+
+class LawnmowerPolicy(ScriptedPolicy):
+    """Boustrophedon sweep: each robot sweeps its fixed equal-area region lane by lane.
+
+    Lanes run across the ``p_ini → p_end`` axis, ``lane_spacing`` [m] apart (default about the
+    reader's 50 % detection diameter); waypoints lie on the robot grid and are joined by grid
+    routes where a straight line would hit a wall. The sweep repeats, reversed, forever.
+    """
+
+    def __init__(self, env: Any, seed: int | None = None, lane_spacing: float = 1.2,
+                 **kw: Any) -> None:
+        if not lane_spacing > 0:
+            raise ValueError(f"lane_spacing must be > 0 [m], got {lane_spacing}")
+        base = env.unwrapped
+        self.lane_spacing = lane_spacing
+        self.radius = base.config.robots.radius
+        self.routes = GridRoutes(base.floorplan, self.radius)
+        coord = base.config.coordination
+        p_ini, p_end = np.array(coord.p_ini), np.array(coord.p_end)
+        axis = (p_end - p_ini) / np.linalg.norm(p_end - p_ini)
+        free = self.routes.centers[self.routes.free]
+        bounds = fixed_area_bounds(free, base.n_robots, p_ini, p_end)
+        owners = fixed_area_owners(free, bounds, p_ini, p_end)
+        self.sweeps = [self._sweep(free[owners == i], p_ini, axis) for i in range(base.n_robots)]
+        super().__init__(env, seed, replan_period_s=1e9, **kw)
+
+    def _sweep(self, cells: FloatArray, origin: FloatArray, axis: FloatArray) -> FloatArray:
+        if len(cells) == 0:
+            return np.zeros((0, 2))
+        along = (cells - origin) @ axis
+        across = (cells - origin) @ np.array([-axis[1], axis[0]])
+        lane = np.floor((along - along.min()) / self.lane_spacing).astype(int)
+        centre = along.min() + (lane + 0.5) * self.lane_spacing
+        keep = np.abs(along - centre) <= 0.5 * self.routes.cell + 1e-9
+        lane, across, pts = lane[keep], across[keep], cells[keep]
+        order = np.lexsort((np.where(lane % 2 == 0, across, -across), lane))
+        pts = pts[order]
+        # thin each lane's run to waypoints about a lane spacing apart
+        keep_idx = [0]
+        for k in range(1, len(pts)):
+            if math.dist(pts[k], pts[keep_idx[-1]]) >= self.lane_spacing or k == len(pts) - 1:
+                keep_idx.append(k)
+        return pts[keep_idx]
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self._legs = [0] * self.n_robots
+        self._reverse = [False] * self.n_robots
+
+    def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
+        sweep = self.sweeps[i][::-1] if self._reverse[i] else self.sweeps[i]
+        if len(sweep) == 0:
+            return positions[i:i + 1].copy()
+        if self.plan_ms and self.followers[i].done:
+            self._reverse[i] = not self._reverse[i]
+            sweep = sweep[::-1]
+        # join the sweep from the robot, routing around walls where a straight leg is blocked
+        points = [positions[i]]
+        for p in sweep:
+            if segment_clear(self.env.floorplan, points[-1], p, self.radius):
+                points.append(p)
+            else:
+                points.extend(self.routes.route(points[-1], p)[1:])
+                points.append(p)
+        return np.asarray(points[1:])
+
+
+class GreedyPolicy(ScriptedPolicy):
+    """Go to the densest nearby cluster of one's particles, by grid route.
+
+    Every replanning each robot bins its (consistently allocated) particles on a ``cluster`` m
+    grid and heads for the cell maximising ``mass / (1 + route length / distance_scale)``.
+    """
+
+    def __init__(self, env: Any, seed: int | None = None, cluster: float = 2.0,
+                 distance_scale: float = 5.0, allocate_particles: bool = True,
+                 replan_period_s: float = 2.0, **kw: Any) -> None:
+        base = env.unwrapped
+        self.cluster = cluster
+        self.distance_scale = distance_scale
+        self.allocate_particles = allocate_particles
+        self.radius = base.config.robots.radius
+        self.routes = GridRoutes(base.floorplan, self.radius)
+        coord = base.config.coordination
+        self.p_ini, self.p_end = np.array(coord.p_ini), np.array(coord.p_end)
+        super().__init__(env, seed, replan_period_s=replan_period_s, **kw)
+
+    def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
+        pf = self.env.belief
+        if self.allocate_particles:
+            idx = allocate(pf.positions, pf.weights, self.n_robots, i, self.p_ini, self.p_end,
+                           "consistent")
+            pts, w = pf.positions[idx], pf.weights[idx]
+        else:
+            pts, w = pf.positions, pf.weights
+        if len(pts) == 0:
+            return positions[i:i + 1].copy()
+        keys = np.floor(pts / self.cluster).astype(np.int64)
+        uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+        mass = np.bincount(inverse.ravel(), weights=w)
+        centres = np.array([pts[inverse.ravel() == k].mean(axis=0) for k in range(len(uniq))])
+        d = self.routes.distances_from(positions[i])
+        grid = np.clip(((centres - self.routes.centers[0]) / self.routes.cell + 0.5).astype(int),
+                       0, [self.routes.cols - 1, self.routes.rows - 1])
+        dist = d[grid[:, 1] * self.routes.cols + grid[:, 0]]
+        dist = np.where(np.isfinite(dist), dist, np.hypot(*(centres - positions[i]).T) * 10)
+        best = centres[int(np.argmax(mass / (1.0 + dist / self.distance_scale)))]
+        return np.vstack([self.routes.route(positions[i], best)[1:], best])
+
+
+# ---------------------------------------------------------------------- entry points
+
+
+def make_pf_dwaa(env: Any, **kw: Any) -> EntropyPlannerPolicy:
+    """PF-DWAA (paper): shared PF, DWAA allocation, entropy fixed-depth RRT*."""
+    return EntropyPlannerPolicy(env, allocation="dwaa", belief="shared", **kw)
+
+
+def make_pf_nodwaa(env: Any, **kw: Any) -> EntropyPlannerPolicy:
+    """PF-noDWAA (paper V-A): shared PF, no allocation."""
+    return EntropyPlannerPolicy(env, allocation="none", belief="shared", **kw)
+
+
+def make_nopf_nodwaa(env: Any, **kw: Any) -> EntropyPlannerPolicy:
+    """noPF-noDWAA (paper V-A): each robot its own PF fed by its own readings only."""
+    return EntropyPlannerPolicy(env, allocation="none", belief="own", **kw)
+
+
+def make_fixed_area(env: Any, **kw: Any) -> EntropyPlannerPolicy:
+    """Fixed-area allocation (paper V-B): each robot plans on the particles in its fixed region."""
+    return EntropyPlannerPolicy(env, allocation="fixed_area", belief="shared", **kw)
+
+
+def make_lawnmower(env: Any, **kw: Any) -> LawnmowerPolicy:
+    return LawnmowerPolicy(env, **kw)
+
+
+def make_greedy(env: Any, **kw: Any) -> GreedyPolicy:
+    return GreedyPolicy(env, **kw)

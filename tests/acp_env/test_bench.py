@@ -1,0 +1,192 @@
+"""``acp bench``: the record format, the dense reference filter, suite discovery, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import acp_env
+from acp_env.belief import ParticleFilter
+from acp_env.bench import (
+    dense_pf_step,
+    dense_update,
+    discover_suites,
+    record,
+    run_bench,
+    run_suites,
+)
+from acp_env.config import SensorConfig
+from acp_env.maps import FloorPlan
+from acp_env.sensors import RFIDSensor
+
+EXPECTED_NAMES = {
+    "machine",
+    "env_steps_per_s",
+    "mpe2_simple_spread_steps_per_s",
+    "env_steps_per_s_over_mpe2",
+    "pf_step_us",
+    "pf_step_dense_reference_us",
+    "pf_step_over_dense",
+    "env_memory_bytes",
+}
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[dict], Path]:
+    out = tmp_path_factory.mktemp("bench") / "b.json"
+    return run_bench(quick=True, out=out), out
+
+
+@pytest.fixture(scope="module")
+def floorplan() -> FloorPlan:
+    return FloorPlan(acp_env.load_scenario("two_rooms").map)
+
+
+def test_quick_run_writes_the_records_it_returns(quick_run: tuple[list[dict], Path]) -> None:
+    records, out = quick_run
+    data = json.loads(out.read_text())
+    assert data == records
+    assert isinstance(data, list)
+    assert data[0]["name"] == "machine"
+    for rec in data:
+        assert set(rec) == {"name", "value", "unit", "params"}
+        assert isinstance(rec["name"], str) and isinstance(rec["unit"], str)
+        assert isinstance(rec["params"], dict)
+        assert math.isfinite(rec["value"])
+        if rec["name"] not in ("machine", "suite_error"):
+            assert rec["value"] > 0, rec
+    names = {rec["name"] for rec in data}
+    assert names >= EXPECTED_NAMES
+    builtin_errors = [
+        r
+        for r in data
+        if r["name"] == "suite_error"
+        and r["params"]["suite"] in ("env", "particle_filter", "memory", "mpe2_simple_spread")
+    ]
+    assert builtin_errors == []
+
+
+def test_quick_run_has_every_expected_params(quick_run: tuple[list[dict], Path]) -> None:
+    records, _ = quick_run
+    keys = {(r["name"], json.dumps(r["params"], sort_keys=True)) for r in records}
+    for n in (1000, 2000):
+        params = {"scenario": "two_rooms", "n_particles": n, "n_robots": 4}
+        assert ("env_steps_per_s", json.dumps(params, sort_keys=True)) in keys
+    for n in (1000, 2000, 5000):
+        for name in ("pf_step_us", "pf_step_dense_reference_us"):
+            for stat in ("median", "p95"):
+                params = {"n_particles": n, "n_robots": 4, "stat": stat}
+                assert (name, json.dumps(params, sort_keys=True)) in keys
+        params = {"n_particles": n, "n_robots": 4}
+        assert ("pf_step_over_dense", json.dumps(params, sort_keys=True)) in keys
+    scenarios = {r["params"]["scenario"] for r in records if r["name"] == "env_memory_bytes"}
+    assert scenarios == {"two_rooms", "hospital"}
+
+
+@pytest.mark.parametrize(
+    ("fn", "fp", "readings"),
+    [
+        (0.0, 0.0, [False, False, False, False]),  # two_rooms: the search case
+        (0.05, 0.005, [False, True, False, True]),  # hospital's noisy reader
+        (0.0, 0.0, [True, False, False, False]),  # a positive reading zeroes the far particles
+    ],
+)
+def test_dense_update_equals_particle_filter_update(
+    floorplan: FloorPlan, fn: float, fp: float, readings: list[bool]
+) -> None:
+    rng = np.random.default_rng(7)
+    sensor = RFIDSensor(SensorConfig(fn=fn, fp=fp), floorplan)
+    pf = ParticleFilter(floorplan, 3000, 0.15, rng)
+    pf.set_particles(pf.positions, weights=rng.random(3000) + 0.1)  # an uneven prior
+    robot_xy = np.array([[-12.0, -2.0], [-3.0, 1.5], [4.0, -0.5], [15.0, 2.0]])
+    robot_xy[0] = pf.positions[0]  # a particle right under a reader
+    prior, positions = pf.log_weights.copy(), pf.positions.copy()
+    z = np.array(readings)
+    pf.update(robot_xy, z, sensor)
+    dense = dense_update(prior, positions, robot_xy, z, sensor)
+    assert pf.last_collapse is None
+    np.testing.assert_allclose(np.exp(dense), pf.weights, rtol=0, atol=1e-12)
+    finite = np.isfinite(pf.log_weights)
+    np.testing.assert_array_equal(np.isfinite(dense), finite)
+    np.testing.assert_allclose(dense[finite], pf.log_weights[finite], rtol=0, atol=1e-12)
+
+
+def test_dense_step_equals_particle_filter_step(floorplan: FloorPlan) -> None:
+    """Seeded alike, the dense reference and the filter run the same iterations."""
+    sensor = RFIDSensor(SensorConfig(), floorplan)
+    pf = ParticleFilter(floorplan, 2000, 0.15, np.random.default_rng(3))
+    positions, log_w = pf.positions.copy(), pf.log_weights.copy()
+    rng_pf, rng_dense = np.random.default_rng(11), np.random.default_rng(11)
+    z = np.zeros(4, dtype=bool)
+    for k in range(20):
+        robot_xy = np.array(
+            [[-15.0 + 0.4 * k, -1.5], [-5.0, 1.5], [5.0 - 0.4 * k, -1.5], [15.0, 1.5]]
+        )
+        pf.step(robot_xy, z, sensor, rng_pf)
+        positions, log_w = dense_pf_step(
+            positions, log_w, robot_xy, z, floorplan, sensor, pf.sigma, rng_dense
+        )
+        np.testing.assert_allclose(positions, pf.positions, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(log_w, pf.log_weights, rtol=0, atol=1e-12)
+
+
+def test_dense_update_refuses_occlusion(floorplan: FloorPlan) -> None:
+    sensor = RFIDSensor(SensorConfig(occlusion=True), floorplan)
+    with pytest.raises(ValueError, match="occlusion"):
+        dense_update(np.zeros(1), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1, bool), sensor)
+
+
+def test_failing_suites_become_error_records() -> None:
+    def boom(quick: bool) -> list[dict]:
+        raise RuntimeError("kaput")
+
+    def good(quick: bool) -> list[dict]:
+        return [record("allocate_us", 12.5, "us", n_particles=1000, quick=quick)]
+
+    def malformed(quick: bool) -> list[dict]:
+        return [record("ok", 1.0, "us"), {"name": "x", "value": 1.0}]
+
+    def numpy_params(quick: bool) -> list[dict]:
+        return [record("replan_ms", np.float64(2.5), "ms", horizon=np.int64(20), k=(1, 2))]
+
+    suites = {"boom": boom, "good": good, "malformed": malformed, "numpy": numpy_params}
+    out = run_suites(suites, quick=True)
+    assert [r["name"] for r in out] == ["suite_error", "allocate_us", "suite_error", "replan_ms"]
+    assert out[0]["params"] == {"suite": "boom", "error": "RuntimeError: kaput"}
+    assert out[1]["params"] == {"n_particles": 1000, "quick": True}
+    assert out[2]["params"]["suite"] == "malformed"
+    assert "keys" in out[2]["params"]["error"]
+    assert out[3] == {
+        "name": "replan_ms",
+        "value": 2.5,
+        "unit": "ms",
+        "params": {"horizon": 20, "k": [1, 2]},
+    }
+    assert type(out[3]["params"]["horizon"]) is int
+
+
+def test_discovered_suites_are_callables() -> None:
+    suites = discover_suites()
+    assert list(suites) == sorted(suites)
+    assert all(callable(s) for s in suites.values())
+
+
+def test_cli_bench_quick(tmp_path: Path) -> None:
+    out = tmp_path / "cli.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "acp_env.cli", "bench", "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert {r["name"] for r in data} >= EXPECTED_NAMES
+    assert "env_steps_per_s" in proc.stdout

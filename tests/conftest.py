@@ -1,0 +1,78 @@
+"""Shared fixtures: a small hand-made, non-square floor plan with known geometry.
+
+``small_map`` (all lengths in metres, wall thickness 0.3 m, raster cell 0.05 m)::
+
+    y
+    4.3 ┌──────────┐
+        │  closet  │  x 1.0..2.5, y 3.3..4.3, NOT accessible
+    3.3 └──┐    ┌──┘
+    3.0 ───┘door└──────────────────────     closet door: x 1.45..2.05, y 3.0..3.3
+        │                               │ ┌─────────────┐ 2.0
+        │          west                 door   east     │   west-east door:
+        │   x 0..6, y 0..3              │ │ x 6.3..9.3  │   x 6.0..6.3, y 1.1..1.9
+        │                               │ │ y 0..2      │
+    0.0 └───────────────────────────────┘ └─────────────┘
+        0                               6 6.3           9.3  x
+
+The rooms differ in size and the map is wider than tall, so swapped axes fail the tests.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import pytest
+
+from acp_env.config import MapConfig, ScenarioConfig
+from acp_env.maps import FloorPlan
+
+SMALL_MAP: dict[str, Any] = {
+    "wall_thickness": 0.3,
+    "cell_size": 0.05,
+    "rooms": [
+        {"name": "west", "x": [0.0, 6.0], "y": [0.0, 3.0], "accessible": True},
+        {"name": "east", "x": [6.3, 9.3], "y": [0.0, 2.0], "accessible": True},
+        {"name": "closet", "x": [1.0, 2.5], "y": [3.3, 4.3], "accessible": False},
+    ],
+    "doors": [
+        {"rooms": ["west", "east"], "at": 1.5, "width": 0.8},
+        {"rooms": ["west", "closet"], "at": 1.75, "width": 0.6},
+    ],
+}
+
+SMALL_SCENARIO: dict[str, Any] = {
+    "name": "small",
+    "map": SMALL_MAP,
+    "robots": {
+        "count": 2,
+        "radius": 0.3,
+        "max_speed": 2.0,
+        "starts": [[1.0, 1.0], [3.0, 1.5], [5.0, 2.0], [7.5, 1.0]],
+    },
+    "target": {"start_rooms": ["closet"], "sigma": 0.05},
+    "filter": {"n_particles": 300, "sigma": 0.15},
+    "episode": {"mode": "clear", "dt": 0.2, "max_time": 60.0},
+}
+
+
+@pytest.fixture
+def small_map_data() -> dict[str, Any]:
+    """A fresh, mutable copy of the small map's raw config."""
+    return copy.deepcopy(SMALL_MAP)
+
+
+@pytest.fixture
+def small_scenario_data() -> dict[str, Any]:
+    """A fresh, mutable copy of a raw scenario on the small map."""
+    return copy.deepcopy(SMALL_SCENARIO)
+
+
+@pytest.fixture(scope="session")
+def small_floorplan() -> FloorPlan:
+    return FloorPlan(MapConfig.model_validate(SMALL_MAP))
+
+
+@pytest.fixture(scope="session")
+def small_scenario() -> ScenarioConfig:
+    return ScenarioConfig.model_validate(SMALL_SCENARIO)
