@@ -51,7 +51,9 @@ def systematic_resample(weights: FloatArray, rng: np.random.Generator) -> NDArra
     """(N,) indices drawn by systematic resampling of normalised ``weights`` (N,)."""
     n = len(weights)
     cumulative = np.cumsum(weights)
-    cumulative[-1] = 1.0  # round-off could leave it below the last probe and index past the end
+    # round-off leaves the sum a little off 1: rescale it to end at exactly 1, so no probe indexes
+    # past the end or lands on a trailing particle of zero weight
+    cumulative /= cumulative[-1]
     probes = (rng.random() + np.arange(n)) / n
     idx = np.searchsorted(cumulative, probes, side="right")
     return np.minimum(idx, n - 1)

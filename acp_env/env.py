@@ -274,7 +274,11 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
                              "each step")
         v = np.zeros((self.n_robots, 2))
         for agent, action in actions.items():
-            a = np.asarray(action, dtype=np.float64)
+            try:
+                a = np.asarray(action, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"action of {agent} must be two numbers (vx, vy as fractions of "
+                                 f"max_speed), got {action!r}") from None
             if a.shape != (2,):
                 raise ValueError(f"action of {agent} must have shape (2,) (vx, vy as fractions "
                                  f"of max_speed), got shape {a.shape}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -12,7 +13,10 @@ from numpy.typing import NDArray
 from acp_env.env import ACPParallelEnv
 from acp_env.policies import Policy
 
-__all__ = ["EpisodeResult", "run_episode"]
+__all__ = ["EpisodeResult", "StepCallback", "run_episode"]
+
+StepCallback = Callable[[ACPParallelEnv, dict[str, dict[str, Any]]], None]
+"""``on_step(env, infos)``: called after ``reset`` and after every ``step`` with its infos."""
 
 
 @dataclass
@@ -25,13 +29,17 @@ class EpisodeResult:
 
 
 def run_episode(env: ACPParallelEnv, policy: Policy, seed: int, frame_every: int = 0,
-                ) -> EpisodeResult:
+                on_step: StepCallback | None = None) -> EpisodeResult:
     """Reset ``env`` and ``policy`` with ``seed`` and step until termination or truncation.
 
     ``frame_every > 0`` keeps ``env.render()`` every that many steps (needs ``rgb_array``).
+    ``on_step(env, infos)``, if given, sees the infos of the reset and of every step (e.g. to
+    record per-step traces); the time it takes counts in ``wall_time_s``.
     """
     observations, infos = env.reset(seed=seed)
     policy.reset(seed=seed)
+    if on_step is not None:
+        on_step(env, infos)
     frames: list[NDArray[np.uint8]] = []
     total = 0.0
     start = time.perf_counter()
@@ -41,6 +49,8 @@ def run_episode(env: ACPParallelEnv, policy: Policy, seed: int, frame_every: int
             frames.append(_frame(env))
         actions = policy.act(observations, infos)
         observations, rewards, _, _, infos = env.step(actions)
+        if on_step is not None:
+            on_step(env, infos)
         total += sum(rewards.values()) / max(len(rewards), 1)
         last_infos = infos or last_infos
     if frame_every:

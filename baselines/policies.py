@@ -83,6 +83,7 @@ class ScriptedPolicy:
         self.followers = [PathFollower(self.tolerance, self.stuck_time_s)
                           for _ in range(self.n_robots)]
         self._next_round = 0.0
+        self._last_plan = [-math.inf] * self.n_robots
         self.plan_ms: list[float] = []
         self.paths: dict[str, FloatArray] = {}
         self.trees: dict[str, tuple[FloatArray, NDArray[np.int64]]] = {}
@@ -96,7 +97,11 @@ class ScriptedPolicy:
             self._next_round = env.sim_time + self.replan_period_s
         else:
             for i, follower in enumerate(self.followers):
-                if follower.done or follower.stuck():
+                # a robot that finished its path (or is stuck) replans early, but not more than
+                # once a second: a robot parked at its goal would otherwise replan every step
+                gap = min(1.0, 0.5 * self.replan_period_s)
+                early = env.sim_time - self._last_plan[i] >= gap - 1e-9
+                if (follower.done or follower.stuck()) and early:
                     self._timed_plan(i, positions)
         if env.render_mode is not None:
             self._annotate()
@@ -126,8 +131,12 @@ class ScriptedPolicy:
         t0 = time.perf_counter()
         path = self._plan_robot(i, positions)
         self.plan_ms.append(1e3 * (time.perf_counter() - t0))
+        self._set_path(i, path)
+
+    def _set_path(self, i: int, path: FloatArray) -> None:
         self.followers[i].set_path(path)
         self.paths[self.agents[i]] = path
+        self._last_plan[i] = self.env.sim_time
 
     def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
         raise NotImplementedError
@@ -158,8 +167,8 @@ class EntropyPlannerPolicy(ScriptedPolicy):
                  allocation: Literal["dwaa", "none", "fixed_area"] = "dwaa",
                  belief: Literal["shared", "own"] = "shared",
                  variant: Literal["paper", "consistent"] = "paper",
-                 horizon: int = 20, step: float = 1.0, n_iterations: int = 200,
-                 reach_fallback: bool = True, replan_period_s: float = 2.0,
+                 horizon: int = 20, step: float = 1.0, n_iterations: int = 100,
+                 reach_fallback: bool = True, replan_period_s: float = 3.0,
                  **follower: Any) -> None:
         if allocation not in ("dwaa", "none", "fixed_area"):
             raise ValueError(f"allocation must be 'dwaa', 'none' or 'fixed_area', got {allocation!r}")
@@ -248,8 +257,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             t0 = time.perf_counter()
             path = self._plan_path(i, positions)
             self.plan_ms.append(alloc_ms + 1e3 * (time.perf_counter() - t0))
-            self.followers[i].set_path(path)
-            self.paths[self.agents[i]] = path
+            self._set_path(i, path)
 
     def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
         if self.allocation != "none" and self.belief_mode == "shared":
@@ -264,7 +272,8 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         if self.env.render_mode is not None:
             self.trees[self.agents[i]] = (result.nodes, result.parents)
         path = result.path
-        if self.reach_fallback and len(pts) and not result.informative:
+        gain = result.costs[0] - result.costs[result.path_indices[-1]]  # entropy decrease [nats]
+        if self.reach_fallback and len(pts) and not gain > 1e-9:
             path = self._route_to_mass(positions[i], pts, w)
         return path[1:] if len(path) > 1 else path
 

@@ -25,45 +25,56 @@ never collapse to zero; :func:`predicted_entropy` is the exact, dense reference.
 Path rule: among the nodes at the greatest depth D reached (D = ``horizon`` unless the budget ran
 out), the one of least ``accumulated``; exact ties (no candidate reaches a particle) go to the
 node closest to the weighted particle mean, or, without particle mass, the farthest from the
-start (an exploration path); then to the lowest index. Only equal-depth paths are compared
-because accumulated costs of paths of different depth are not comparable: each node adds its
-entropy, about log(n_particles) + log(2πeσ²), far more than the information one reading gains,
-so a shorter path would always win (the root, with nothing learnt), and for small σ that term is
-negative and the longest would always win. At equal depth D, Σ H_k = D·H_0 − Σ gain_k, so the
-rule maximises the information gained along the path, early gains counting more (a reading at
-step k lowers the cost of every later node).
+start (an exploration path); then to the lowest index. Only equal-depth paths are compared:
+every node adds its whole entropy, about log(n_particles) + log(2πeσ²), far more than one reading
+gains, so across depths the accumulated cost mostly counts nodes (the root, having learnt
+nothing, would beat every path; for small σ the sign flips and the longest path would win). At
+equal depth D, Σ_k H_k = D·H_0 − Σ_k (H_0 − H_k): the rule maximises the information gained along
+the path, a gain made early counting once for every later node.
 
 Tree growth (RRT*, one function each): :func:`sample_points` → :func:`nearest` → :func:`steer` →
 :func:`edges_free` → :func:`near` → :func:`choose_parent` → :func:`rewire`. Choose-parent and
-rewire compare the accumulated SHANNON entropy of the weights (eq. 2 without its constant
-log(2πeσ²) per node: the same ranking at equal depth, but never negative and independent of σ,
-so the comparison of paths of different depth that RRT* needs does not flip with σ). No node is
-deeper than ``horizon``; nodes at that depth are not expanded, and a rewire that would push any
-node of the moved subtree beyond it is skipped. Costs depend on the whole path, so RRT*'s rewire
-condition (the rewired node gets cheaper) says nothing about its descendants: their costs can go
-either way, and are recomputed.
+rewire minimise the growth cost Σ_k (H_k − H_0) over the path, i.e. ``accumulated − depth·H_0``,
+minus the accumulated information gain: the same ranking as ``accumulated`` at equal depth, but
+a node is not charged for existing. Growing with ``accumulated`` itself makes choose-parent pick
+the parent with the fewest hops: the tree becomes a shortest-hop tree whose deepest nodes lie
+K steps away in straight lines, and the chosen path runs out of the particles. Measured on
+two_rooms (500 particles uniform in a 10 × 8 m subset, a start inside it, K = 20, 12 seeds), the
+entropy of the chosen path's last node was 0.05 nats below the root's with 300 iterations
+against 0.21 with the gain, and fell to 0.04 with 500 iterations where the gain rose to 0.22.
+No node is deeper than ``horizon``; nodes at that depth are not expanded, and a rewire that would
+push any node of the moved subtree beyond it is skipped (growth favours deeper, better-informed
+routes, so without this check most trees would break the horizon). Growth costs can be negative,
+so a rewire never reparents an ancestor of the new node (that would close a cycle). Costs depend
+on the whole path, so RRT*'s rewire condition (the rewired node gets cheaper) says nothing about
+its descendants: their costs can go either way, and are recomputed.
 
 Deviation from the authors' code: a rewire recomputes the weights, costs, accumulated costs and
 depths of the whole subtree it moves (level by level, vectorised); the authors' code left the
 descendants' costs as they were.
 
 Representation. Per node, only log-weight increments are stored, never particle positions: a row
-of the cumulative negative-reading log-likelihood over the particles the tree can touch (those
-with positive weight within ``horizon · near_radius + max_range`` of the start; the others are
-constants of the normalisation), the node's own increment (the particles within ``max_range`` of
-it, culled with a uniform grid, and their log-likelihood), the log of the unnormalised weight
-mass ``s`` and the mean log-weight ``b``, so that the Shannon entropy is ``s − b``. A child's
-entropy needs only the parent's row at the child's own particles: O(particles in range).
+of the cumulative negative-reading log-likelihood over the particles the tree can touch (positive
+weight, within ``horizon · near_radius + max_range`` of the start; the others only enter the
+normalisation), the node's own reading (the particles within ``max_range`` of it, culled by
+bisection along the wider axis, and their log-likelihood), the log ``s`` of the unnormalised
+weight mass and the mean log-weight ``b``, so that the Shannon entropy is ``s − b``. A child's
+entropy needs only its parent's ``s``, ``b`` and row at the child's own particles. :class:`Tree`
+and :class:`Belief` are this working state; :func:`plan` and :class:`PlanResult` are the API.
 
 Complexity per iteration, n nodes: O(n) vectorised for nearest and near, O(n_near · n_range) for
-choose-parent and the rewire screening, O(subtree size · n_range) per rewire, and one row copy
-(n_reach floats) per new node; memory O(n · n_reach) floats. Same ``rng`` state → same tree, bit
-for bit; samples are drawn in blocks of 64, so ``n_iterations = k`` builds exactly the tree of the
-first k iterations of a longer run.
+choose-parent and the rewire screening (n_range: particles within range of a node),
+O(subtree size · n_range) per rewire, one row copy (n_reach floats) per new node and raster
+samples only for edges the distance field cannot vouch for; memory O(n · n_reach) floats. The
+cost is mostly Python and NumPy call overhead, ~0.1 ms per iteration, nearly independent of N.
+
+Determinism: the same ``rng`` state gives the same tree, bit for bit; samples are drawn in blocks
+of 64, so ``n_iterations = k`` builds exactly the tree of the first k iterations of a longer run.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -76,13 +87,18 @@ from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
 
 __all__ = [
+    "Belief",
     "PlanResult",
     "RRTStarConfig",
+    "Reading",
+    "Tree",
     "choose_parent",
+    "edge_certified",
     "edges_free",
     "near",
     "nearest",
     "plan",
+    "point_clearance",
     "predicted_entropy",
     "rewire",
     "sample_points",
@@ -112,7 +128,8 @@ class RRTStarConfig:
     near_radius: float | None = None
     """Radius of choose-parent and rewire [m], >= ``step``; None: ``1.5 * step``."""
     particle_bias: float = 0.2
-    """Fraction of the samples drawn near particles (picked by weight) instead of uniformly."""
+    """Fraction of the samples drawn near particles (picked by weight, also beyond the tree's
+    reach, so that it grows towards far particles) instead of uniformly in the accessible region."""
     particle_jitter: float = 0.5
     """Standard deviation [m] of the Gaussian offset of a particle-biased sample."""
     edge_check_spacing: float = 0.1
@@ -126,7 +143,13 @@ class RRTStarConfig:
                 f"RRTStarConfig.horizon must be >= 1 (the maximum path size K, in edges), "
                 f"got {self.horizon}"
             )
-        if not self.n_iterations >= 1:
+        if isinstance(self.n_iterations, bool) or not isinstance(
+            self.n_iterations, int | np.integer
+        ):
+            raise ValueError(
+                f"RRTStarConfig.n_iterations must be an int, got {self.n_iterations!r}"
+            )
+        if self.n_iterations < 1:
             raise ValueError(f"RRTStarConfig.n_iterations must be >= 1, got {self.n_iterations}")
         if not (math.isfinite(self.step) and self.step > 0):
             raise ValueError(f"RRTStarConfig.step must be a finite float > 0 [m], got {self.step}")
@@ -221,6 +244,29 @@ def steer(from_xy: FloatArray, to_xy: FloatArray, step: float) -> FloatArray:
     return np.array([from_xy[0] + dx * scale, from_xy[1] + dy * scale])
 
 
+def point_clearance(floorplan: FloorPlan, xy: FloatArray) -> float:
+    """``floorplan.clearance_at`` for one point (2,) [m], without the array overhead."""
+    cs = floorplan.cell_size
+    rows, cols = floorplan.shape
+    c = min(max(int((float(xy[0]) - float(floorplan.origin[0])) / cs), 0), cols - 1)
+    r = min(max(int((float(xy[1]) - float(floorplan.origin[1])) / cs), 0), rows - 1)
+    return float(floorplan.clearance[r, c])
+
+
+def edge_certified(
+    start: FloatArray,
+    end: FloatArray,
+    start_clearance: float,
+    end_clearance: float,
+    radius: float,
+    cell_size: float,
+) -> bool:
+    """True if the distance field alone proves the edge free (see :func:`edges_free`)."""
+    slack = radius + math.sqrt(2.0) * cell_size
+    surplus = max(start_clearance - slack, 0.0) + max(end_clearance - slack, 0.0)
+    return end_clearance >= radius and math.dist(start, end) <= surplus
+
+
 def edges_free(
     floorplan: FloorPlan,
     starts: FloatArray,
@@ -228,27 +274,43 @@ def edges_free(
     radius: float,
     spacing: float,
     start_clearances: FloatArray,
+    end_clearances: FloatArray,
 ) -> BoolArray:
     """(k,) True where the straight edge starts[i] → ends[i] keeps ``radius`` [m] of clearance.
 
-    ``starts``, ``ends``: (k, 2) [m]; the clearance raster is sampled every <= ``spacing`` [m],
-    both ends included. Escape rule for a start inside the margin (``start_clearances`` (k,)
-    below ``radius``, only ever the root): samples closer than ``radius`` to the start need only
-    the start's clearance, so a robot pushed into the margin can leave it but not go deeper.
+    ``starts``, ``ends``: (k, 2) [m] with their raster clearances (k,) [m]. The clearance raster
+    (``floorplan.clearance_at``) is sampled every <= ``spacing`` [m], ends included, except where
+    the distance field already vouches for it: the raster is 1-Lipschitz between cell centres, so
+    a point at distance t from an end of clearance c has raster clearance >= c − t − √2·cell, and
+    the stretch within ``max(0, c − radius − √2·cell)`` of either end needs no sample (in open
+    space, no edge needs any). Escape rule for a start inside the margin (clearance below
+    ``radius``, only ever the root): samples closer than ``radius`` to the start need only the
+    start's clearance, so a robot pushed into the margin can leave it but not go deeper.
     """
     delta = ends - starts
     lengths = np.hypot(delta[:, 0], delta[:, 1])
-    n_samples = math.ceil(float(lengths.max(initial=0.0)) / spacing) + 1
-    fractions = np.linspace(0.0, 1.0, max(n_samples, 2))
-    points = starts[:, None, :] + fractions[None, :, None] * delta[:, None, :]
-    clear = floorplan.clearance_at(points.reshape(-1, 2)).reshape(len(starts), -1)
+    slack = radius + math.sqrt(2.0) * floorplan.cell_size
+    head = np.maximum(start_clearances - slack, 0.0)  # vouched-for stretch from the start [m]
+    tail = np.maximum(end_clearances - slack, 0.0)
+    free = np.asarray(end_clearances >= radius)
+    check = np.flatnonzero(free & (lengths > head + tail))
+    if not len(check):
+        return free
+    t0 = np.minimum(head[check], lengths[check])  # sampled stretch [t0, t1] along the edge [m]
+    t1 = np.maximum(lengths[check] - tail[check], t0)
+    n_samples = max(math.ceil(float((t1 - t0).max()) / spacing) + 1, 2)
+    t = t0[:, None] + (t1 - t0)[:, None] * np.linspace(0.0, 1.0, n_samples)[None, :]
+    unit = delta[check] / np.maximum(lengths[check], 1e-300)[:, None]
+    points = starts[check, None, :] + t[:, :, None] * unit[:, None, :]
+    clear = floorplan.clearance_at(points.reshape(-1, 2)).reshape(len(check), n_samples)
     need = np.full(clear.shape, radius)
-    low = start_clearances < radius
+    start_clear = start_clearances[check]
+    low = start_clear < radius
     if np.any(low):
-        close = fractions[None, :] * lengths[:, None] < radius
-        relax = low[:, None] & close
-        need[relax] = np.broadcast_to(start_clearances[:, None], need.shape)[relax]
-    return np.asarray(np.all(clear >= need, axis=1))
+        relax = low[:, None] & (t < radius)
+        need[relax] = np.broadcast_to(start_clear[:, None], need.shape)[relax]
+    free[check] = np.all(clear >= need, axis=1)
+    return free
 
 
 def near(nodes: FloatArray, point: FloatArray, radius: float) -> IntArray:
@@ -263,120 +325,150 @@ def near(nodes: FloatArray, point: FloatArray, radius: float) -> IntArray:
 
 def _child_stats(
     log_w: FloatArray,
-    parent_rows: FloatArray,
     parent_s: FloatArray,
     parent_b: FloatArray,
-    increments: FloatArray,
-    segments: IntArray,
-    n_children: int,
+    expm1_v: FloatArray,
+    exp_v_times_v: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
     """``(s, b)`` (k,) of k children from their parents' ``parent_s``, ``parent_b`` (k,).
 
-    Flat arrays over (child, touched particle) pairs, child ``segments``: the particles' base
-    log-weights ``log_w``, the parents' cumulative increments ``parent_rows`` and the child's own
-    negative-reading log-likelihood ``increments`` (<= 0). With q the parent's normalised weight,
-    the child's mass ratio is r = 1 + Σ q·(e^v − 1) and its mean log-weight
-    b' = (b + Σ q·((e^v − 1)·ℓ + e^v·v)) / r, ℓ the parent's log-weight; s' = s + log r.
+    ``log_w`` (k, m): the parent's unnormalised log-weights ℓ of the particles the child's
+    reading touches; ``expm1_v`` = e^v − 1 and ``exp_v_times_v`` = e^v·v (k, m) of the child's
+    negative-reading log-likelihood v <= 0 there (a padding entry has v = 0: it contributes
+    nothing). With q the parent's normalised weights, the mass ratio is r = 1 + Σ q·(e^v − 1),
+    the mean log-weight b' = (b + Σ q·((e^v − 1)·ℓ + e^v·v)) / r and s' = s + log r.
     """
-    lw = log_w + parent_rows
-    q = np.exp(lw - parent_s[segments])
-    em1 = np.expm1(increments)
-    qe = q * em1
-    ratio = 1.0 + np.bincount(segments, weights=qe, minlength=n_children)
+    q = np.exp(log_w - parent_s[:, None])
+    qe = q * expm1_v
+    ratio = 1.0 + qe.sum(axis=1)
     # the likelihood floor keeps ratio >= 1e-6 >> round-off; the guard only stops a NaN
     ratio = np.maximum(ratio, _MIN_NEGATIVE_LIKELIHOOD * 1e-3)
-    terms = qe * lw + (q * (em1 + 1.0)) * increments
-    b = (parent_b + np.bincount(segments, weights=terms, minlength=n_children)) / ratio
+    b = (parent_b + (qe * log_w + q * exp_v_times_v).sum(axis=1)) / ratio
     return parent_s + np.log(ratio), b
 
 
-class _Belief:
-    """The particles the tree can touch, sorted by cell of a uniform grid for range culling."""
+class Reading(NamedTuple):
+    """A node's own negative reading: the particles in range and functions of v there."""
 
-    def __init__(
-        self, positions: FloatArray, log_w: FloatArray, sensor: RFIDSensor, start: FloatArray
-    ) -> None:
+    cols: IntArray  # (m,) sorted particle columns
+    v: FloatArray  # (m,) log-likelihood relative to an out-of-range particle, <= 0
+    expm1_v: FloatArray  # (m,) e^v − 1
+    exp_v_times_v: FloatArray  # (m,) e^v · v
+
+
+class Belief:
+    """The particles a tree can touch (working state of :func:`plan`), sorted along the wider
+    axis for range culling.
+
+    Column ``n_particles`` is a scratch column (log-weight 0, never read by a real reading) that
+    pads the ragged per-node readings into rectangles.
+    """
+
+    def __init__(self, positions: FloatArray, log_w: FloatArray, sensor: RFIDSensor) -> None:
         self.sensor = sensor
-        self.cell = float(sensor.max_range)  # grid cell [m]: a reading touches 3×3 cells
-        if len(positions):
-            self.lo = positions.min(axis=0)
-            ij = ((positions - self.lo) / self.cell).astype(np.int64)
-            self.n_cols = int(ij[:, 0].max()) + 1
-            self.n_rows = int(ij[:, 1].max()) + 1
-            keys = ij[:, 1] * self.n_cols + ij[:, 0]
-            order = np.argsort(keys, kind="stable")
-            self.positions = positions[order]
-            self.log_w = log_w[order]
-            self.starts = np.searchsorted(keys[order], np.arange(self.n_rows * self.n_cols + 1))
-        else:
-            self.lo, self.n_cols, self.n_rows = np.asarray(start, dtype=np.float64), 0, 0
-            self.positions, self.log_w = positions, log_w
-            self.starts = np.zeros(1, dtype=np.int64)
-        self.empty_cols = np.zeros(0, dtype=np.int64)
-        self.empty_vals = np.zeros(0, dtype=np.float64)
+        self.max_range = float(sensor.max_range)
+        span = np.ptp(positions, axis=0) if len(positions) else np.zeros(2)
+        self.axis = int(np.argmax(span))
+        order = np.argsort(positions[:, self.axis], kind="stable")
+        self.positions = positions[order]
+        self.keys = self.positions[:, self.axis].tolist()  # sorted coordinates, for bisect
+        self.n_particles = len(positions)
+        self.log_w = np.append(log_w[order], 0.0)
+        empty = np.zeros(0)
+        self.nothing = Reading(np.zeros(0, dtype=np.int64), empty, empty, empty)
 
-    def reading_at(self, xy: FloatArray) -> tuple[IntArray, FloatArray]:
-        """Particles within range of ``xy`` (sorted indices) and log P(negative reading)."""
-        cx = math.floor(float(xy[0] - self.lo[0]) / self.cell)
-        cy = math.floor(float(xy[1] - self.lo[1]) / self.cell)
-        c0, c1 = max(cx - 1, 0), min(cx + 1, self.n_cols - 1)
-        r0, r1 = max(cy - 1, 0), min(cy + 1, self.n_rows - 1)
-        if c0 > c1 or r0 > r1:
-            return self.empty_cols, self.empty_vals
-        spans = [
-            np.arange(self.starts[r * self.n_cols + c0], self.starts[r * self.n_cols + c1 + 1])
-            for r in range(r0, r1 + 1)
-        ]
-        candidates = np.concatenate(spans)
-        if not len(candidates):
-            return self.empty_cols, self.empty_vals
-        pts = self.positions[candidates]
+    def reading_at(self, xy: FloatArray) -> Reading:
+        """The negative reading at ``xy``, culled to the particles within range; v is floored
+        at log 1e-6."""
+        centre = float(xy[self.axis])
+        lo = bisect.bisect_left(self.keys, centre - self.max_range)
+        hi = bisect.bisect_right(self.keys, centre + self.max_range)
+        if hi <= lo:
+            return self.nothing
+        pts = self.positions[lo:hi]
         idx, dist = self.sensor.in_range(xy, pts)
         if not len(idx):
-            return self.empty_cols, self.empty_vals
+            return self.nothing
         values, rest = self.sensor.log_likelihood_at(dist, False, xy, pts[idx])
-        return candidates[idx], np.maximum(values - rest, _LOG_FLOOR)
+        v = np.maximum(values - rest, _LOG_FLOOR)
+        em1 = np.expm1(v)
+        return Reading((idx + lo).astype(np.int64), v, em1, (em1 + 1.0) * v)
 
 
-class _Tree:
-    """Preallocated tree state; the maths lives in the functions around it."""
+class Tree:
+    """The planner's working state (preallocated arrays), grown by :func:`plan` through
+    :func:`choose_parent` and :func:`rewire`; the maths lives in the functions around it.
+    :class:`PlanResult` is the stable view of it.
 
-    def __init__(self, capacity: int, start: FloatArray, belief: _Belief, b0: float) -> None:
+    The nodes' own readings live in flat buffers (CSR: ``own_start``, ``own_len``); slot 0 is
+    the padding entry (scratch column, v = 0).
+    """
+
+    def __init__(
+        self, capacity: int, start: FloatArray, clearance: float, belief: Belief, b0: float
+    ) -> None:
         self.belief = belief
         self.nodes = np.zeros((capacity, 2))
         self.parents = np.full(capacity, -1, dtype=np.int64)
         self.depths = np.zeros(capacity, dtype=np.int64)
-        self.keys = np.zeros(capacity)  # accumulated Shannon entropy (growth criterion) [nats]
+        self.keys = np.zeros(capacity)  # accumulated growth cost [nats]
+        self.offset = -b0  # the root's Shannon entropy: keys are −(accumulated gain) [nats]
         self.s = np.zeros(capacity)  # log of the unnormalised weight mass
         self.b = np.zeros(capacity)  # mean unnormalised log-weight; Shannon entropy = s − b
         self.clearance = np.zeros(capacity)  # [m]
-        self.rows = np.zeros((capacity, len(belief.log_w)))  # cumulative increments
+        self.rows = np.zeros((capacity, belief.n_particles + 1))  # cumulative increments
         self.children: list[list[int]] = [[] for _ in range(capacity)]
-        self.own_cols: list[IntArray] = [belief.empty_cols] * capacity
-        self.own_vals: list[FloatArray] = [belief.empty_vals] * capacity
+        self.own_start = np.zeros(capacity, dtype=np.int64)
+        self.own_len = np.zeros(capacity, dtype=np.int64)
+        size = 1 + 16 * capacity
+        self.buf_cols = np.full(size, belief.n_particles, dtype=np.int64)
+        self.buf_v, self.buf_em1, self.buf_evv = np.zeros(size), np.zeros(size), np.zeros(size)
+        self.buf_used = 1
         self.nodes[0] = start
+        self.clearance[0] = clearance
         self.b[0] = b0
         self.n = 1
 
+    def _store(self, k: int, reading: Reading) -> None:
+        m, at = len(reading.cols), self.buf_used
+        if at + m > len(self.buf_cols):
+            grow = max(len(self.buf_cols), m)
+            self.buf_cols = np.append(self.buf_cols, np.full(grow, self.belief.n_particles))
+            self.buf_v, self.buf_em1, self.buf_evv = (
+                np.append(a, np.zeros(grow)) for a in (self.buf_v, self.buf_em1, self.buf_evv)
+            )
+        self.buf_cols[at : at + m] = reading.cols
+        self.buf_v[at : at + m] = reading.v
+        self.buf_em1[at : at + m] = reading.expm1_v
+        self.buf_evv[at : at + m] = reading.exp_v_times_v
+        self.own_start[k], self.own_len[k] = at, m
+        self.buf_used = at + m
+
     def add(
-        self, xy: FloatArray, parent: int, cols: IntArray, vals: FloatArray, s: float, b: float,
+        self,
+        xy: FloatArray,
         clearance: float,
+        parent: int,
+        reading: Reading,
+        s: float,
+        b: float,
     ) -> int:
         k = self.n
         self.nodes[k] = xy
+        self.clearance[k] = clearance
         self.parents[k] = parent
         self.depths[k] = self.depths[parent] + 1
         self.s[k], self.b[k] = s, b
-        self.keys[k] = self.keys[parent] + (s - b)
-        self.clearance[k] = clearance
+        self.keys[k] = self.keys[parent] + (s - b - self.offset)
         self.rows[k] = self.rows[parent]
-        self.rows[k, cols] += vals
-        self.own_cols[k], self.own_vals[k] = cols, vals
+        self.rows[k, reading.cols] += reading.v
+        self._store(k, reading)
         self.children[parent].append(k)
         self.n += 1
         return k
 
     def ancestors(self, k: int) -> list[int]:
+        """``k`` and its ancestors up to the root, ``k`` first."""
         out = []
         while k >= 0:
             out.append(k)
@@ -384,6 +476,7 @@ class _Tree:
         return out
 
     def subtree_levels(self, top: int) -> list[list[int]]:
+        """The subtree of ``top`` level by level, ``[[top], children, grandchildren, ...]``."""
         levels = [[top]]
         while True:
             nxt = [c for p in levels[-1] for c in self.children[p]]
@@ -391,105 +484,133 @@ class _Tree:
                 return levels
             levels.append(nxt)
 
-    def flat_own(self, ks: IntArray) -> tuple[IntArray, FloatArray, IntArray]:
-        """Own increments of nodes ``ks`` flattened: columns, values, segment (position in ks)."""
-        cols = [self.own_cols[k] for k in ks]
-        lengths = np.fromiter((len(c) for c in cols), dtype=np.int64, count=len(ks))
-        if not lengths.sum():
-            return self.belief.empty_cols, self.belief.empty_vals, self.belief.empty_cols
-        vals = [self.own_vals[k] for k in ks]
-        segments = np.repeat(np.arange(len(ks), dtype=np.int64), lengths)
-        return np.concatenate(cols), np.concatenate(vals), segments
+    def own_slots(self, ks: IntArray) -> IntArray:
+        """(k, m) buffer slots of the own readings of nodes ``ks``, padded with slot 0."""
+        lengths = self.own_len[ks]
+        j = np.arange(int(lengths.max(initial=0)))
+        slots = self.own_start[ks][:, None] + j[None, :]
+        return np.where(j[None, :] < lengths[:, None], slots, 0)
 
-    def recompute_levels(self, levels: list[list[int]]) -> None:
+    def stats_under(
+        self, parents: IntArray, cols: IntArray, expm1_v: FloatArray, exp_v_times_v: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """``(s, b)`` of children with own readings at ``cols`` (k, m) (or (1, m), shared)."""
+        log_w = self.belief.log_w[cols] + self.rows[parents[:, None], cols]
+        return _child_stats(log_w, self.s[parents], self.b[parents], expm1_v, exp_v_times_v)
+
+    def recompute(self, levels: list[list[int]]) -> None:
         """Depths, rows, entropies and keys of ``levels`` (top first) from their parents."""
-        log_w = self.belief.log_w
         for level in levels:
             ks = np.asarray(level, dtype=np.int64)
             ps = self.parents[ks]
-            cols, vals, seg = self.flat_own(ks)
-            s, b = _child_stats(
-                log_w[cols], self.rows[ps[seg], cols], self.s[ps], self.b[ps], vals, seg, len(ks)
-            )
+            slots = self.own_slots(ks)
+            cols = self.buf_cols[slots]
+            s, b = self.stats_under(ps, cols, self.buf_em1[slots], self.buf_evv[slots])
             self.rows[ks] = self.rows[ps]
-            self.rows[ks[seg], cols] += vals
+            self.rows[ks[:, None], cols] += self.buf_v[slots]  # padding: 0 to the scratch column
             self.depths[ks] = self.depths[ps] + 1
             self.s[ks], self.b[ks] = s, b
-            self.keys[ks] = self.keys[ps] + (s - b)
+            self.keys[ks] = self.keys[ps] + (s - b - self.offset)
 
 
 def choose_parent(
-    tree: _Tree,
+    tree: Tree,
     candidates: IntArray,
     xy: FloatArray,
-    cols: IntArray,
-    vals: FloatArray,
+    clearance: float,
+    reading: Reading,
     floorplan: FloorPlan,
     radius: float,
     spacing: float,
     horizon: int,
 ) -> tuple[int, float, float]:
-    """``(parent, s, b)``: the expandable candidate with a free edge to ``xy`` that gives the
-    least accumulated Shannon entropy (ties: lowest index), -1 if none, and the child's stats.
+    """``(parent, s, b)``: among ``candidates`` (sorted) shallower than ``horizon`` with a free
+    edge to ``xy``, the one giving the new node the least growth cost (ties: lowest index), or
+    -1; and the new node's stats under it. Edges are checked best candidate first.
     """
     cand = candidates[tree.depths[candidates] < horizon]
-    if len(cand):
-        starts = tree.nodes[cand]
-        free = edges_free(floorplan, starts, np.broadcast_to(xy, starts.shape), radius, spacing,
-                          tree.clearance[cand])
-        cand = cand[free]
     if not len(cand):
         return -1, 0.0, 0.0
-    k, m = len(cand), len(cols)
-    seg = np.repeat(np.arange(k, dtype=np.int64), m)
-    flat_cols = np.tile(cols, k)
-    s, b = _child_stats(
-        tree.belief.log_w[flat_cols], tree.rows[cand[seg], flat_cols], tree.s[cand],
-        tree.b[cand], np.tile(vals, k), seg, k,
+    s, b = tree.stats_under(
+        cand, reading.cols[None, :], reading.expm1_v[None, :], reading.exp_v_times_v[None, :]
     )
-    j = int(np.argmin(tree.keys[cand] + (s - b)))
+    order = np.argsort(tree.keys[cand] + (s - b - tree.offset), kind="stable")
+    best = int(order[0])
+    if edge_certified(
+        tree.nodes[cand[best]],
+        xy,
+        float(tree.clearance[cand[best]]),
+        clearance,
+        radius,
+        floorplan.cell_size,
+    ):  # the usual case: no raster sample needed
+        return int(cand[best]), float(s[best]), float(b[best])
+    ends = np.broadcast_to(xy, (len(order), 2))
+    free = edges_free(
+        floorplan,
+        tree.nodes[cand[order]],
+        ends,
+        radius,
+        spacing,
+        tree.clearance[cand[order]],
+        np.full(len(order), clearance),
+    )
+    if not np.any(free):
+        return -1, 0.0, 0.0
+    j = int(order[np.argmax(free)])
     return int(cand[j]), float(s[j]), float(b[j])
 
 
 def rewire(
-    tree: _Tree, new: int, candidates: IntArray, floorplan: FloorPlan, radius: float,
-    spacing: float, horizon: int,
+    tree: Tree,
+    new: int,
+    candidates: IntArray,
+    floorplan: FloorPlan,
+    radius: float,
+    spacing: float,
+    horizon: int,
 ) -> int:
-    """Reparent each candidate under ``new`` if that makes it strictly cheaper, its edge is free
-    and no node of its subtree ends deeper than ``horizon``; the moved subtrees are recomputed.
-    Returns the number of rewires.
+    """Reparent each candidate under ``new`` if that lowers its growth cost, its edge is free,
+    it is no ancestor of ``new`` and no node of its subtree ends deeper than ``horizon``; each
+    moved subtree is recomputed whole. Returns the number of rewires.
     """
     depth_new = int(tree.depths[new])
     if depth_new >= horizon:
         return 0
-    cand = candidates[~np.isin(candidates, tree.ancestors(new))]
+    ancestors = set(tree.ancestors(new))  # rewiring one of them under `new` would close a cycle
+    cand = np.array([q for q in candidates.tolist() if q not in ancestors], dtype=np.int64)
     if not len(cand):
         return 0
-    cols, vals, seg = tree.flat_own(cand)
-    k = len(cand)
-    s, b = _child_stats(
-        tree.belief.log_w[cols], tree.rows[new, cols], np.full(k, tree.s[new]),
-        np.full(k, tree.b[new]), vals, seg, k,
+    slots = tree.own_slots(cand)
+    s, b = tree.stats_under(
+        np.full(len(cand), new), tree.buf_cols[slots], tree.buf_em1[slots], tree.buf_evv[slots]
     )
-    new_keys = tree.keys[new] + (s - b)
+    new_keys = tree.keys[new] + (s - b - tree.offset)
     better = new_keys < tree.keys[cand] - _REL_TOL * (1.0 + np.abs(tree.keys[cand]))
     if not np.any(better):
         return 0
     cand, new_keys = cand[better], new_keys[better]
     ends = tree.nodes[cand]
-    free = edges_free(floorplan, np.broadcast_to(tree.nodes[new], ends.shape), ends, radius,
-                      spacing, np.full(len(cand), tree.clearance[new]))
+    free = edges_free(
+        floorplan,
+        np.broadcast_to(tree.nodes[new], ends.shape),
+        ends,
+        radius,
+        spacing,
+        np.full(len(cand), tree.clearance[new]),
+        tree.clearance[cand],
+    )
     n_rewires = 0
     for q, key in zip(cand[free].tolist(), new_keys[free].tolist(), strict=True):
         if not key < tree.keys[q] - _REL_TOL * (1.0 + abs(tree.keys[q])):
-            continue  # an earlier rewire in this call already made q cheaper
+            continue  # (an earlier rewire in this call may already have made q cheaper)
         levels = tree.subtree_levels(q)
         if depth_new + len(levels) > horizon:
             continue  # the subtree's deepest node would end below the horizon
         tree.children[int(tree.parents[q])].remove(q)
         tree.parents[q] = new
         tree.children[new].append(q)
-        tree.recompute_levels(levels)
+        tree.recompute(levels)
         n_rewires += 1
     return n_rewires
 
@@ -521,7 +642,10 @@ def _check_inputs(
 
 
 def _select_leaf(
-    nodes: FloatArray, depths: IntArray, accumulated: FloatArray, start: FloatArray,
+    nodes: FloatArray,
+    depths: IntArray,
+    accumulated: FloatArray,
+    start: FloatArray,
     mean_xy: FloatArray | None,
 ) -> int:
     """The path rule: least accumulated cost at the greatest depth, then the tie-breaks."""
@@ -553,63 +677,66 @@ def plan(
     node farthest from the start). Raises ValueError on malformed or non-finite input.
     """
     start, pos, w = _check_inputs(start_xy, particle_positions, particle_weights, sigma, radius)
-    horizon, r_near = config.horizon, config.radius_near
+    horizon, step, r_near = config.horizon, config.step, config.radius_near
     spacing = min(config.edge_check_spacing, 0.5 * floorplan.cell_size)
 
     total = float(w.sum())
-    positive = w > 0
     mean_xy: FloatArray | None = None
     if total > 0:
+        positive = w > 0
         p_all = w[positive] / total
-        b0 = float(np.dot(p_all, np.log(p_all)))
-        const = math.log(2.0 * math.pi * math.e * sigma**2)  # eq. 2 term per node [nats]
         pos_all = pos[positive]
+        b0 = float(np.dot(p_all, np.log(p_all)))  # −(Shannon entropy of the input weights)
+        const = math.log(2.0 * math.pi * math.e * sigma**2)  # eq. 2 term per node [nats]
         mean_xy = p_all @ pos_all
-        reach = horizon * r_near + sensor.max_range
+        reach = horizon * r_near + sensor.max_range  # no node is farther from the start
         in_reach = np.hypot(*(pos_all - start).T) < reach
-        belief = _Belief(pos_all[in_reach], np.log(p_all[in_reach]), sensor, start)
+        belief = Belief(pos_all[in_reach], np.log(p_all[in_reach]), sensor)
     else:
-        p_all, b0, const = np.zeros(0), 0.0, 0.0
-        pos_all = np.zeros((0, 2))
-        belief = _Belief(pos_all, np.zeros(0), sensor, start)
+        p_all, pos_all, b0, const = np.zeros(0), np.zeros((0, 2)), 0.0, 0.0
+        belief = Belief(pos_all, p_all, sensor)
 
-    tree = _Tree(config.n_iterations + 1, start, belief, b0)
-    tree.clearance[0] = float(floorplan.clearance_at(start[None])[0])
+    tree = Tree(config.n_iterations + 1, start, point_clearance(floorplan, start), belief, b0)
     n_rewires = 0
     samples = np.zeros((0, 2))
     for it in range(config.n_iterations):
         j = it % _SAMPLE_BLOCK
         if j == 0:
-            samples = sample_points(floorplan, _SAMPLE_BLOCK, rng, pos_all, p_all,
-                                    config.particle_bias, config.particle_jitter)
+            samples = sample_points(
+                floorplan,
+                _SAMPLE_BLOCK,
+                rng,
+                pos_all,
+                p_all,
+                config.particle_bias,
+                config.particle_jitter,
+            )
         n = tree.n
         i_near = nearest(tree.nodes[:n], samples[j], tree.depths[:n] < horizon)
         if i_near < 0:
             break  # cannot happen while the root (depth 0 < horizon) is in the tree
-        x_new = steer(tree.nodes[i_near], samples[j], config.step)
+        x_new = steer(tree.nodes[i_near], samples[j], step)
         if math.dist(x_new, tree.nodes[i_near]) < 1e-9:
             continue  # the sample is on the nearest node
-        clearance = float(floorplan.clearance_at(x_new[None])[0])
-        if clearance < radius or not edges_free(
-            floorplan, tree.nodes[i_near][None], x_new[None], radius, spacing,
-            tree.clearance[i_near : i_near + 1],
-        )[0]:
+        clearance = point_clearance(floorplan, x_new)
+        if clearance < radius:
             continue
         near_ids = near(tree.nodes[:n], x_new, r_near)
         if not np.any(near_ids == i_near):  # the steered point may fall at r_near by round-off
             near_ids = np.union1d(near_ids, [i_near])
-        cols, vals = belief.reading_at(x_new)
-        parent, s, b = choose_parent(tree, near_ids, x_new, cols, vals, floorplan, radius,
-                                     spacing, horizon)
+        reading = belief.reading_at(x_new)
+        parent, s, b = choose_parent(
+            tree, near_ids, x_new, clearance, reading, floorplan, radius, spacing, horizon
+        )
         if parent < 0:
             continue
-        new = tree.add(x_new, parent, cols, vals, s, b, clearance)
+        new = tree.add(x_new, clearance, parent, reading, s, b)
         n_rewires += rewire(tree, new, near_ids, floorplan, radius, spacing, horizon)
 
     n = tree.n
     nodes, depths = tree.nodes[:n].copy(), tree.depths[:n].copy()
     costs = tree.s[:n] - tree.b[:n] + const
-    acc = tree.keys[:n] + depths * const  # Σ (Shannon + const) over the path without the root
+    acc = tree.keys[:n] + depths * (const + tree.offset)  # Σ costs over the path, root excluded
     leaf = _select_leaf(nodes, depths, acc, start, mean_xy)
     path_indices = np.asarray(tree.ancestors(leaf)[::-1], dtype=np.int64)
     return PlanResult(

@@ -57,12 +57,6 @@ SMALL_SCENARIO: dict[str, Any] = {
 
 
 @pytest.fixture
-def small_map_data() -> dict[str, Any]:
-    """A fresh, mutable copy of the small map's raw config."""
-    return copy.deepcopy(SMALL_MAP)
-
-
-@pytest.fixture
 def small_scenario_data() -> dict[str, Any]:
     """A fresh, mutable copy of a raw scenario on the small map."""
     return copy.deepcopy(SMALL_SCENARIO)

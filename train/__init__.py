@@ -1,0 +1,32 @@
+"""train: stable-baselines3 training of learned search policies for ``acp_search_v0``.
+
+=====================  ======================================================================
+``train.wrappers``     mixed teams (some robots scripted), the DWAA allocation channel, and
+                       ``SingleRobotEnv``, a single-agent Gymnasium env (``acp/SingleRobot-v0``)
+``train.vec_env``      the parameter-sharing SB3 ``VecEnv`` adapter, in-process and with worker
+                       processes (slot k·m+i is robot i of env copy k)
+``train.features``     ``BeliefCNN``, the default feature extractor (belief raster + state)
+``train.config``       ``TrainConfig``: the validated YAML of ``acp train`` (``configs/train/``)
+``train.trainer``      ``train(config, out_dir, resume)``: build, learn, evaluate, checkpoint
+``train.policy``       ``SB3Policy``: a trained model as an ``acp_env`` policy (method ``sb3``)
+``train.cli``          ``acp train TRAIN.yaml [--out DIR] [--resume]``
+``train.bench``        ``train_agent_steps_per_s`` for ``acp bench``
+=====================  ======================================================================
+
+Importing ``train`` registers the Gymnasium id ``acp/SingleRobot-v0`` by string entry point and
+imports nothing else (no torch), so env worker processes stay light.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+__all__ = ["SINGLE_ROBOT_ID"]
+
+SINGLE_ROBOT_ID = "acp/SingleRobot-v0"
+
+if SINGLE_ROBOT_ID not in gymnasium.registry:
+    # the env truncates itself at episode.max_time, so no TimeLimit wrapper is added
+    gymnasium.register(
+        SINGLE_ROBOT_ID, entry_point="train.wrappers:SingleRobotEnv", disable_env_checker=False
+    )

@@ -22,6 +22,7 @@ and SB3 reads ``info["episode"]["r"]`` from any env that sets that key.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any, Literal
 
 import gymnasium
@@ -32,9 +33,10 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 import acp_env
+from acp_env.config import ScenarioConfig
 from acp_env.observations import ObservationBuilder
 from acp_env.policies import Policy, make_policy
-from baselines.allocation import allocate
+from baselines.allocation import allocate, consistent_owners
 
 __all__ = [
     "EPISODE_METRICS_KEY",
@@ -42,12 +44,14 @@ __all__ = [
     "AllocationRaster",
     "MixedTeamEnv",
     "SingleRobotEnv",
+    "make_team_env",
     "rename_episode_info",
 ]
 
 EPISODE_METRICS_KEY = "episode_metrics"
 
 AgentID = str
+Scenario = str | Path | Mapping[str, Any] | ScenarioConfig
 Obs = dict[str, NDArray[np.float32]]
 
 
@@ -72,9 +76,13 @@ class MixedTeamEnv(BaseParallelWrapper):
     from a generator made from ``s``; ``reset()`` continues both.
     """
 
-    def __init__(self, env: ParallelEnv, scripted: Sequence[AgentID] = (),
-                 teammates: str = "pf_dwaa",
-                 teammate_options: Mapping[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        env: ParallelEnv,
+        scripted: Sequence[AgentID] = (),
+        teammates: str = "pf_dwaa",
+        teammate_options: Mapping[str, Any] | None = None,
+    ) -> None:
         super().__init__(env)
         robots = list(env.possible_agents)
         unknown = [a for a in scripted if a not in robots]
@@ -84,11 +92,13 @@ class MixedTeamEnv(BaseParallelWrapper):
         self.scripted = [a for a in robots if a in chosen]
         self.learners = [a for a in robots if a not in chosen]
         if not self.learners:
-            raise ValueError(f"scripted: every robot ({robots}) is scripted; at least one must "
-                             "learn")
+            raise ValueError(
+                f"scripted: every robot ({robots}) is scripted; at least one must learn"
+            )
         self.teammates = teammates
-        self.teammate: Policy | None = (make_policy(teammates, env, **dict(teammate_options or {}))
-                                        if self.scripted else None)
+        self.teammate: Policy | None = (
+            make_policy(teammates, env, **dict(teammate_options or {})) if self.scripted else None
+        )
         self.possible_agents = list(self.learners)
         self.agents: list[AgentID] = []
         self.observation_spaces = {a: env.observation_space(a) for a in self.learners}
@@ -103,8 +113,11 @@ class MixedTeamEnv(BaseParallelWrapper):
     def action_space(self, agent: AgentID) -> spaces.Space:
         return self.action_spaces[agent]
 
-    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None,
-              ) -> tuple[dict[AgentID, Any], dict[AgentID, dict[str, Any]]]:
+    def reset(
+        self,
+        seed: int | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[dict[AgentID, Any], dict[AgentID, dict[str, Any]]]:
         obs, infos = self.env.reset(seed=seed, options=options)
         if seed is not None:
             self._seeds = np.random.default_rng(seed)
@@ -114,46 +127,59 @@ class MixedTeamEnv(BaseParallelWrapper):
         self.agents = [a for a in self.learners if a in self.env.agents]
         return {a: obs[a] for a in self.agents}, {a: infos[a] for a in self.agents}
 
-    def step(self, actions: Mapping[AgentID, Any]) -> tuple[
-            dict[AgentID, Any], dict[AgentID, float], dict[AgentID, bool], dict[AgentID, bool],
-            dict[AgentID, dict[str, Any]]]:
+    def step(
+        self, actions: Mapping[AgentID, Any]
+    ) -> tuple[
+        dict[AgentID, Any],
+        dict[AgentID, float],
+        dict[AgentID, bool],
+        dict[AgentID, bool],
+        dict[AgentID, dict[str, Any]],
+    ]:
         scripted = [a for a in actions if a in self.scripted]
         if scripted:
-            raise ValueError(f"action for scripted robot(s) {scripted}: they are driven by "
-                             f"'{self.teammates}'; the learning robots are {self.learners}")
+            raise ValueError(
+                f"action for scripted robot(s) {scripted}: they are driven by "
+                f"'{self.teammates}'; the learning robots are {self.learners}"
+            )
         full = dict(actions)
         live = [a for a in self.scripted if a in self.env.agents]
         if live and self.teammate is not None:
-            full.update(self.teammate.act({a: self._last_obs[a] for a in live},
-                                          self._last_infos))
+            full.update(self.teammate.act({a: self._last_obs[a] for a in live}, self._last_infos))
         obs, rewards, terms, truncs, infos = self.env.step(full)
         self._last_obs, self._last_infos = obs, infos
         self.agents = [a for a in self.learners if a in self.env.agents]
         keep = [a for a in self.learners if a in obs]
-        return ({a: obs[a] for a in keep}, {a: rewards[a] for a in keep},
-                {a: terms[a] for a in keep}, {a: truncs[a] for a in keep},
-                {a: infos[a] for a in keep})
+        return (
+            {a: obs[a] for a in keep},
+            {a: rewards[a] for a in keep},
+            {a: terms[a] for a in keep},
+            {a: truncs[a] for a in keep},
+            {a: infos[a] for a in keep},
+        )
 
 
 class AllocationRaster:
     """Adds each robot's DWAA-allocated particles as channel 4 of its ``belief`` raster.
 
-    The channel is the robot's own subset of the shared belief (:func:`baselines.allocation.
-    allocate` with the scenario's ``p_ini``/``p_end``, the paper's Algorithm 1 for ``variant=
-    "paper"``) rasterised like channel 0: particle mass per cell over the largest cell mass
-    (all zero when the robot owns no particle). Shared by :class:`AllocationChannel` and the
+    The channel is the robot's own subset of the shared belief, rasterised like channel 0
+    (particle mass per cell over the largest cell mass; all zero when the robot owns no
+    particle). The subset is :func:`baselines.allocation.allocate` with the scenario's
+    ``p_ini``/``p_end``: the paper's Algorithm 1 for ``variant="paper"``, or the partition of
+    :func:`baselines.allocation.consistent_owners` for ``"consistent"`` (the default: 5x
+    cheaper, never overlapping). Shared by :class:`AllocationChannel` and the
     SB3 policy, so that training and evaluation build the same observation.
     """
 
-    def __init__(self, env: Any, variant: Literal["paper", "consistent"] = "paper") -> None:
+    def __init__(self, env: Any, variant: Literal["paper", "consistent"] = "consistent") -> None:
         if variant not in ("paper", "consistent"):
-            raise ValueError(f"allocation variant must be 'paper' or 'consistent', got "
-                             f"{variant!r}")
+            raise ValueError(f"allocation variant must be 'paper' or 'consistent', got {variant!r}")
         self.env = env.unwrapped
         cfg = self.env.config
         self.variant = variant
-        self.builder = ObservationBuilder(self.env.floorplan, cfg.observation.cell,
-                                          self.env.n_robots, cfg.robots.max_speed)
+        self.builder = ObservationBuilder(
+            self.env.floorplan, cfg.observation.cell, self.env.n_robots, cfg.robots.max_speed
+        )
         self.p_ini = np.array(cfg.coordination.p_ini)
         self.p_end = np.array(cfg.coordination.p_end)
         self.index = {a: i for i, a in enumerate(self.env.possible_agents)}
@@ -163,60 +189,96 @@ class AllocationRaster:
         belief = space["belief"]
         assert isinstance(belief, spaces.Box)
         c, h, w = belief.shape
-        return spaces.Dict({"belief": spaces.Box(0.0, 1.0, (c + 1, h, w), np.float32),
-                            "state": space["state"]})
+        return spaces.Dict(
+            {"belief": spaces.Box(0.0, 1.0, (c + 1, h, w), np.float32), "state": space["state"]}
+        )
 
-    def channel(self, agent: AgentID) -> NDArray[np.float32]:
-        """(H, W) float32 in [0, 1]: the robot's allocated belief mass per cell, max-normalised."""
+    def channels(self, agents: Sequence[AgentID]) -> dict[AgentID, NDArray[np.float32]]:
+        """(H, W) float32 in [0, 1] per agent: its allocated belief mass per cell, max-normalised.
+
+        ``"consistent"`` computes the team's owners once (a partition, ~0.1 ms for N = 1000);
+        ``"paper"`` runs Algorithm 1 per robot as each robot would (~0.7 ms per robot).
+        """
         pf = self.env.belief
-        idx = allocate(pf.positions, pf.weights, self.env.n_robots, self.index[agent],
-                       self.p_ini, self.p_end, self.variant)
-        return self.builder.density(pf.positions[idx], pf.weights[idx])
+        m = self.env.n_robots
+        out = {}
+        if self.variant == "consistent":
+            owners = consistent_owners(pf.positions, pf.weights, m, self.p_ini, self.p_end)
+            for a in agents:
+                mine = owners == self.index[a]
+                out[a] = self.builder.density(pf.positions[mine], pf.weights[mine])
+        else:
+            for a in agents:
+                idx = allocate(
+                    pf.positions, pf.weights, m, self.index[a], self.p_ini, self.p_end, "paper"
+                )
+                out[a] = self.builder.density(pf.positions[idx], pf.weights[idx])
+        return out
 
     def add(self, observations: Mapping[AgentID, Obs]) -> dict[AgentID, Obs]:
         """The observations with the allocation channel appended to every ``belief``."""
-        return {a: {"belief": np.concatenate([o["belief"], self.channel(a)[None]]),
-                    "state": o["state"]}
-                for a, o in observations.items()}
+        extra = self.channels(list(observations))
+        return {
+            a: {"belief": np.concatenate([o["belief"], extra[a][None]]), "state": o["state"]}
+            for a, o in observations.items()
+        }
 
 
 class AllocationChannel(BaseParallelWrapper):
     """Parallel wrapper: ``belief`` is ``(5, H, W)``, channel 4 from :class:`AllocationRaster`."""
 
-    def __init__(self, env: ParallelEnv, variant: Literal["paper", "consistent"] = "paper",
-                 ) -> None:
+    def __init__(
+        self,
+        env: ParallelEnv,
+        variant: Literal["paper", "consistent"] = "consistent",
+    ) -> None:
         super().__init__(env)
         self.raster = AllocationRaster(env, variant)
-        self.observation_spaces = {a: self.raster.space(env.observation_space(a))
-                                   for a in env.possible_agents}
+        self.observation_spaces = {
+            a: self.raster.space(env.observation_space(a)) for a in env.possible_agents
+        }
 
     def observation_space(self, agent: AgentID) -> spaces.Space:
         return self.observation_spaces[agent]
 
-    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None,
-              ) -> tuple[dict[AgentID, Any], dict[AgentID, dict[str, Any]]]:
+    def reset(
+        self,
+        seed: int | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[dict[AgentID, Any], dict[AgentID, dict[str, Any]]]:
         obs, infos = self.env.reset(seed=seed, options=options)
         return self.raster.add(obs), infos
 
-    def step(self, actions: Mapping[AgentID, Any]) -> tuple[
-            dict[AgentID, Any], dict[AgentID, float], dict[AgentID, bool], dict[AgentID, bool],
-            dict[AgentID, dict[str, Any]]]:
+    def step(
+        self, actions: Mapping[AgentID, Any]
+    ) -> tuple[
+        dict[AgentID, Any],
+        dict[AgentID, float],
+        dict[AgentID, bool],
+        dict[AgentID, bool],
+        dict[AgentID, dict[str, Any]],
+    ]:
         obs, rewards, terms, truncs, infos = self.env.step(dict(actions))
         return self.raster.add(obs), rewards, terms, truncs, infos
 
 
-def make_team_env(scenario: acp_env.Scenario = "two_rooms", scripted: Sequence[AgentID] = (),
-                  teammates: str = "pf_dwaa", teammate_options: Mapping[str, Any] | None = None,
-                  allocation_channel: bool = False,
-                  allocation_variant: Literal["paper", "consistent"] = "paper",
-                  render_mode: str | None = None,
-                  overrides: Mapping[str, Any] | None = None) -> ParallelEnv:
+def make_team_env(
+    scenario: Scenario = "two_rooms",
+    scripted: Sequence[AgentID] = (),
+    teammates: str = "pf_dwaa",
+    teammate_options: Mapping[str, Any] | None = None,
+    allocation_channel: bool = False,
+    allocation_variant: Literal["paper", "consistent"] = "consistent",
+    render_mode: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> ParallelEnv:
     """The env a learner sees: ``acp_env`` → :class:`MixedTeamEnv` → :class:`AllocationChannel`.
 
     Each layer is added only when asked for (no scripted robots: no :class:`MixedTeamEnv`).
     """
-    env: ParallelEnv = acp_env.parallel_env(scenario, render_mode=render_mode,
-                                            **dict(overrides or {}))
+    env: ParallelEnv = acp_env.parallel_env(
+        scenario, render_mode=render_mode, **dict(overrides or {})
+    )
     if scripted:
         env = MixedTeamEnv(env, scripted, teammates, teammate_options)
     if allocation_channel:
@@ -246,40 +308,57 @@ class SingleRobotEnv(gymnasium.Env[dict[str, NDArray[np.float32]], NDArray[np.fl
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
 
-    def __init__(self, scenario: acp_env.Scenario = "two_rooms", controlled: AgentID = "robot_0",
-                 teammates: str = "pf_dwaa", teammate_options: Mapping[str, Any] | None = None,
-                 allocation_channel: bool = False,
-                 allocation_variant: Literal["paper", "consistent"] = "paper",
-                 render_mode: str | None = None,
-                 overrides: Mapping[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario = "two_rooms",
+        controlled: AgentID = "robot_0",
+        teammates: str = "pf_dwaa",
+        teammate_options: Mapping[str, Any] | None = None,
+        allocation_channel: bool = False,
+        allocation_variant: Literal["paper", "consistent"] = "consistent",
+        render_mode: str | None = None,
+        overrides: Mapping[str, Any] | None = None,
+    ) -> None:
         base = acp_env.parallel_env(scenario, render_mode=render_mode, **dict(overrides or {}))
         if controlled not in base.possible_agents:
-            raise ValueError(f"controlled: unknown robot {controlled!r}; robots are "
-                             f"{base.possible_agents}")
+            raise ValueError(
+                f"controlled: unknown robot {controlled!r}; robots are {base.possible_agents}"
+            )
         self.controlled = controlled
         self.render_mode = render_mode
-        team: ParallelEnv = MixedTeamEnv(base, [a for a in base.possible_agents if a != controlled],
-                                         teammates, teammate_options)
+        team: ParallelEnv = MixedTeamEnv(
+            base, [a for a in base.possible_agents if a != controlled], teammates, teammate_options
+        )
         if allocation_channel:
             team = AllocationChannel(team, allocation_variant)
         self.team = team
         self.observation_space = team.observation_space(controlled)
         self.action_space = team.action_space(controlled)
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None,
-              ) -> tuple[dict[str, NDArray[np.float32]], dict[str, Any]]:
+    def reset(
+        self,
+        *,
+        seed: int | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[dict[str, NDArray[np.float32]], dict[str, Any]]:
         super().reset(seed=seed)
         obs, infos = self.team.reset(seed=seed, options=options)
         return obs[self.controlled], dict(infos[self.controlled])
 
-    def step(self, action: NDArray[np.float32]) -> tuple[
-            dict[str, NDArray[np.float32]], float, bool, bool, dict[str, Any]]:
+    def step(
+        self, action: NDArray[np.float32]
+    ) -> tuple[dict[str, NDArray[np.float32]], float, bool, bool, dict[str, Any]]:
         obs, rewards, terms, truncs, infos = self.team.step({self.controlled: action})
         a = self.controlled
-        return (obs[a], float(rewards[a]), bool(terms[a]), bool(truncs[a]),
-                rename_episode_info(infos[a]))
+        return (
+            obs[a],
+            float(rewards[a]),
+            bool(terms[a]),
+            bool(truncs[a]),
+            rename_episode_info(infos[a]),
+        )
 
-    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+    def render(self) -> NDArray[np.uint8] | None:
         frame: NDArray[np.uint8] | None = self.team.render()
         return frame
 

@@ -5,8 +5,10 @@
 # mass left in the large room falls below episode.clear_threshold (the paper's completion time).
 # Paper numbers: 4 robots at 2 m/s, target sigma 0.15, N = 1000 particles, p_ini = (-25, 0),
 # p_end = (25, 0). The paper does not say where the small room is or where the robots start:
-# here the small room sits at the right end of the large room behind a 0.8 m door closed to robots
-# (a robot-only barrier; particles and the child pass), and the robots start at the left end.
+# here the small room sits just past the right end of the large room, behind a 0.3 m wall with no
+# door (the child stays in it, so particles cannot leak back into the large room and "clear" is
+# reachable; a door there would let the particles diffuse back at several % per second), and the
+# robots start at the left end. The reader sees through walls (no occlusion), as RFID does.
 name: two_rooms
 description: "Paper V-A: 40x8 m room searched by 4 robots, target in a 2x2 m room robots cannot enter"
 map:
@@ -15,8 +17,7 @@ map:
   rooms:
     - {name: large, x: [-20.0, 20.0], y: [-4.0, 4.0], accessible: true}
     - {name: small, x: [20.3, 22.3], y: [-1.0, 1.0], accessible: false}
-  doors:
-    - {rooms: [large, small], at: 0.0, width: 0.8}
+  doors: []
 robots:
   count: 4
   radius: 0.3

@@ -1,14 +1,7 @@
 # Paper V-A, second study (Fig. 6: PF-DWAA vs PF-noDWAA vs noPF-noDWAA for m = 1..6 robots):
 # the two_rooms map with maximum robot speed 1 m/s, sigma = 0.05, N = 2000 and path size K = 20.
 # Everything below is as in two_rooms.yaml, whose notes apply.
-# The robots are in the large room (40 x 8 m, centred on the origin) and have no access to the
-# small room (2 x 2 m) which holds the target. The robots cannot enter it to detect the child, so
-# they must make sure the child is not in the large room: the episode is complete when the belief
-# mass left in the large room falls below episode.clear_threshold (the paper's completion time).
-# Paper numbers: 4 robots at 2 m/s, target sigma 0.15, N = 1000 particles, p_ini = (-25, 0),
-# p_end = (25, 0). The paper does not say where the small room is or where the robots start:
-# here the small room sits at the right end of the large room behind a 0.8 m door closed to robots
-# (a robot-only barrier; particles and the child pass), and the robots start at the left end.
+# The small room holding the child has no door (see two_rooms.yaml for why and for the layout).
 name: two_rooms_slow
 description: "Paper V-A second study (Fig. 6): as two_rooms at 1 m/s, sigma 0.05, N = 2000"
 map:
@@ -17,8 +10,7 @@ map:
   rooms:
     - {name: large, x: [-20.0, 20.0], y: [-4.0, 4.0], accessible: true}
     - {name: small, x: [20.3, 22.3], y: [-1.0, 1.0], accessible: false}
-  doors:
-    - {rooms: [large, small], at: 0.0, width: 0.8}
+  doors: []
 robots:
   count: 4
   radius: 0.3

@@ -1,4 +1,8 @@
-"""Tests of acp_env.config: shipped scenarios, dotted overrides, errors that name the bad field."""
+"""Tests of acp_env.config: shipped scenarios, dotted overrides, errors that name the bad field.
+
+(Named test_scenario_config.py, not test_config.py: tests/ is not a package, so test files in
+different folders need distinct basenames, and tests/train/test_config.py exists.)
+"""
 
 from __future__ import annotations
 
@@ -62,7 +66,7 @@ def test_shipped_scenarios_carry_the_paper_numbers() -> None:
 def test_configs_are_frozen() -> None:
     cfg = load_scenario("two_rooms")
     with pytest.raises(pydantic.ValidationError):
-        cfg.robots.count = 3  # type: ignore[misc]
+        cfg.robots.count = 3
 
 
 # --------------------------------------------------------------------------- overrides
@@ -119,11 +123,19 @@ def test_env_factories_take_dotted_and_underscored_overrides() -> None:
 BAD_OVERRIDES: list[tuple[str, dict[str, Any], list[str]]] = [
     ("typo key", {"robots.cont": 3}, ["robots.cont", "unknown key", "count", "max_speed"]),
     ("typo block", {"robotz.count": 3}, ["robotz", "unknown key", "robots"]),
-    ("typo in a list item", {"map.rooms.0.acessible": False}, ["map.rooms[0].acessible", "accessible"]),
+    (
+        "typo in a list item",
+        {"map.rooms.0.acessible": False},
+        ["map.rooms[0].acessible", "accessible"],
+    ),
     ("wrong type", {"robots.count": "many"}, ["robots.count", "integer", "'many'"]),
     ("negative target sigma", {"target.sigma": -0.1}, ["target.sigma", ">= 0", "-0.1"]),
     ("negative filter sigma", {"filter.sigma": -1.0}, ["filter.sigma", "greater than 0", "-1.0"]),
-    ("no particles", {"filter.n_particles": 0}, ["filter.n_particles", "greater than or equal to 1"]),
+    (
+        "no particles",
+        {"filter.n_particles": 0},
+        ["filter.n_particles", "greater than or equal to 1"],
+    ),
     ("no robots", {"robots.count": 0}, ["robots.count", "greater than or equal to 1"]),
     ("more robots than starts", {"robots.count": 9}, ["robots.starts has 8", "robots.count is 9"]),
     ("start in a wall", {"robots.starts.0": [-20.1, 0.0]}, ["robots.starts[0]", "accessible room"]),
@@ -136,8 +148,21 @@ BAD_OVERRIDES: list[tuple[str, dict[str, Any], list[str]]] = [
     ("fn + fp >= 1", {"sensor.fn": 0.6, "sensor.fp": 0.4}, ["sensor", "fn + fp must be < 1"]),
     ("fn = 1", {"sensor.fn": 1.0}, ["sensor.fn", "less than 1"]),
     ("range below r50", {"sensor.max_range": 0.5}, ["sensor", "max_range", "r50"]),
-    ("unknown room in a door", {"map.doors.0.rooms": ["large", "attic"]}, ["doors[0].rooms", "attic"]),
-    ("door joins a room to itself", {"map.doors.0.rooms": ["large", "large"]}, ["doors[0].rooms"]),
+    (
+        "unknown room in a door",
+        {"map.doors": [{"rooms": ["large", "attic"], "at": 0.0}]},
+        ["doors[0].rooms", "unknown room 'attic'", "large"],
+    ),
+    (
+        "door joins a room to itself",
+        {"map.doors": [{"rooms": ["large", "large"], "at": 0.0}]},
+        ["doors[0].rooms", "two different rooms"],
+    ),
+    (
+        "door without its position",
+        {"map.doors": [{"rooms": ["large", "small"]}]},
+        ["map.doors[0].at", "Field required"],
+    ),
     ("unknown start room", {"target.start_rooms": ["attic"]}, ["target.start_rooms", "attic"]),
     ("unknown mode", {"episode.mode": "hunt"}, ["episode.mode", "'clear', 'find' or 'track'"]),
     ("tiny room", {"map.rooms.1.x": [20.3, 20.5]}, ["room 'small'", "0.5 m"]),

@@ -1,0 +1,288 @@
+"""``episodes.csv``: its columns, appending rows that survive a kill, reading them back, resume.
+
+One row per episode, written by the parent process only, each one ``writerow`` then flush then
+``os.fsync``: a run killed at any moment leaves a valid file, at worst with a truncated last line,
+which :func:`repair` drops (that episode is run again on ``--resume``). Messages are kept on one
+line, so one row is one line.
+
+Columns, in order:
+
+=====================  ==========================================================================
+spec                   ``episode_id`` (stable hash, see :mod:`~acp_env.evaluation.specs`),
+                       ``status`` (ok | error), ``scenario`` and ``method`` (labels), ``policy``
+                       (registered name), ``mode``, ``seed``, ``n_robots``, ``n_particles``,
+                       ``horizon`` (the method option, blank if not given), ``sigma`` (the PF's
+                       random-walk σ [m])
+grid                   one column per grid key, named as the key (``robots.count``, ``horizon``
+                       shares the column above)
+metrics                :data:`METRIC_COLUMNS` (DESIGN.md "Metrics" and the runner's own)
+tail                   ``message`` (the error, one line), ``overrides`` and ``options`` (JSON:
+                       every scenario override and method option of the episode),
+                       ``extra_metrics`` (JSON: any other metric the env or the policy reported)
+=====================  ==========================================================================
+
+Cells: blank for missing or NaN, booleans as 1 / 0, floats as Python's shortest round-trip repr,
+lists and dicts as JSON.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from acp_env.evaluation.specs import EpisodeSpec
+
+__all__ = [
+    "EPISODES_FILE",
+    "METRIC_COLUMNS",
+    "SPEC_COLUMNS",
+    "TAIL_COLUMNS",
+    "TIMING_COLUMNS",
+    "EpisodeLog",
+    "ResultsError",
+    "columns_for",
+    "format_cell",
+    "grid_columns",
+    "load_rows",
+    "read_raw",
+    "repair",
+    "rewrite_without",
+    "spec_columns",
+]
+
+EPISODES_FILE = "episodes.csv"
+
+SPEC_COLUMNS: tuple[str, ...] = (
+    "episode_id",
+    "status",
+    "scenario",
+    "method",
+    "policy",
+    "mode",
+    "seed",
+    "n_robots",
+    "n_particles",
+    "horizon",
+    "sigma",
+)
+METRIC_COLUMNS: tuple[str, ...] = (
+    "completion_time_s",  # [s] clear: accessible region cleared; find: first true detection
+    "first_detection_time_s",  # [s]
+    "clear_time_s",  # [s] accessible mass first below the threshold, any mode
+    "success",  # 1/0: completed (clear, find) or detected (track) within max_time
+    "collisions_robot_robot",  # contact events
+    "collisions_robot_wall",
+    "max_overlap_particles",  # DWAA: most particles claimed by two robots at one round
+    "unassigned_particles",  # DWAA: most particles claimed by none at one round
+    "mean_plan_ms",  # [ms] per plan (allocation included)
+    "p95_plan_ms",  # [ms]
+    "steps",  # env steps
+    "sim_time_s",  # [s] simulated
+    "final_entropy",  # [nats] spatial belief entropy at the end
+    "final_accessible_mass",  # belief mass left where robots can go
+    "tracking_error_m",  # [m] mean |belief mean - target| after the first detection
+    "guards_distinct_doors",  # 1/0/blank: each robot guards a different closed room (V-C)
+    "pf_collapses",  # particle-filter weight collapses recovered
+    "team_return",  # summed team reward
+    "wall_time_s",  # [s] the episode loop
+    "setup_time_s",  # [s] building the env and the policy
+)
+TAIL_COLUMNS: tuple[str, ...] = ("message", "overrides", "options", "extra_metrics")
+TIMING_COLUMNS: frozenset[str] = frozenset(
+    {"mean_plan_ms", "p95_plan_ms", "wall_time_s", "setup_time_s"}
+)
+"""Columns measured on the wall clock: the only ones that differ between identical runs."""
+
+_INT_COLUMNS = frozenset({"seed", "n_robots", "n_particles"})
+_FIXED = frozenset(SPEC_COLUMNS) | frozenset(METRIC_COLUMNS) | frozenset(TAIL_COLUMNS)
+
+
+class ResultsError(ValueError):
+    """A results folder cannot be used as asked (e.g. resuming with other columns)."""
+
+
+def columns_for(grid_keys: Iterable[str]) -> list[str]:
+    """The CSV header for an experiment with these grid keys."""
+    extra = [k for k in grid_keys if k not in _FIXED]
+    return [*SPEC_COLUMNS, *extra, *METRIC_COLUMNS, *TAIL_COLUMNS]
+
+
+def grid_columns(header: Sequence[str]) -> list[str]:
+    """The grid-parameter columns of a header (every column that is not a fixed one)."""
+    return [c for c in header if c not in _FIXED]
+
+
+def _json(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
+
+
+def spec_columns(spec: EpisodeSpec) -> dict[str, Any]:
+    """The spec part of a row: identity, labels, the main parameters, grid values, JSON."""
+    cfg = spec.config
+    row: dict[str, Any] = {
+        "episode_id": spec.episode_id,
+        "status": "",
+        "scenario": spec.scenario,
+        "method": spec.method,
+        "policy": spec.policy,
+        "mode": cfg["episode"]["mode"],
+        "seed": spec.seed,
+        "n_robots": cfg["robots"]["count"],
+        "n_particles": cfg["filter"]["n_particles"],
+        "horizon": spec.options.get("horizon"),
+        "sigma": cfg["filter"]["sigma"],
+    }
+    for key, value in spec.params.items():
+        if key not in _FIXED:
+            row[key] = value
+    row["overrides"] = _json(spec.overrides)
+    row["options"] = _json(spec.options)
+    return row
+
+
+def format_cell(value: Any) -> str:
+    """One CSV cell: blank for None/NaN, 1/0 for booleans, repr for floats, JSON for containers."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "1" if value else "0"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return "" if math.isnan(value) else repr(value)
+    if isinstance(value, list | tuple | dict):
+        return _json(value)
+    return " ".join(str(value).splitlines())
+
+
+class EpisodeLog:
+    """Appends rows to ``episodes.csv``; each row is on disk before :meth:`write` returns."""
+
+    def __init__(self, path: Path, columns: Sequence[str]) -> None:
+        self.path = Path(path)
+        self.columns = list(columns)
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        self._file: TextIO = self.path.open("a", newline="", encoding="utf-8")
+        self._writer = csv.writer(self._file, lineterminator="\n")
+        if new:
+            self._put(self.columns)
+
+    def _put(self, cells: Sequence[str]) -> None:
+        self._writer.writerow(cells)
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def write(self, row: Mapping[str, Any]) -> None:
+        """Append one row (missing columns blank); flushed and fsynced."""
+        unknown = set(row) - set(self.columns)
+        if unknown:
+            raise ResultsError(f"row has columns not in {self.path.name}: {sorted(unknown)}")
+        self._put([format_cell(row.get(c)) for c in self.columns])
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()
+
+    def __enter__(self) -> EpisodeLog:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def repair(path: Path) -> int:
+    """Make ``path`` a valid CSV after a kill: drop a truncated last line and broken rows.
+
+    Returns the number of rows dropped (a partial last line counts as one).
+    """
+    path = Path(path)
+    if not path.exists():
+        return 0
+    data = path.read_bytes()
+    dropped = 0
+    if data and not data.endswith(b"\n"):
+        cut = data.rfind(b"\n") + 1
+        with path.open("r+b") as f:
+            f.truncate(cut)
+            f.flush()
+            os.fsync(f.fileno())
+        data, dropped = data[:cut], 1
+    if not data:
+        return dropped
+    lines = data.decode("utf-8", errors="replace").splitlines(keepends=True)
+    width = len(next(csv.reader([lines[0]])))
+    good = [lines[0]] + [ln for ln in lines[1:] if len(next(csv.reader([ln]), [])) == width]
+    if len(good) != len(lines):
+        dropped += len(lines) - len(good)
+        tmp = path.with_suffix(".csv.tmp")
+        tmp.write_text("".join(good), encoding="utf-8")
+        os.replace(tmp, path)
+    return dropped
+
+
+def read_raw(path: Path) -> tuple[list[str], list[dict[str, str]]]:
+    """The header and the rows of an episodes file, cells as text (no repair)."""
+    with Path(path).open(newline="", encoding="utf-8") as f:
+        reader = csv.DictReader(f)
+        rows = [dict(r) for r in reader]
+        return list(reader.fieldnames or []), rows
+
+
+def _parse_cell(column: str, text: str) -> Any:
+    if column in _INT_COLUMNS:
+        return int(text) if text else None
+    if column in METRIC_COLUMNS or column in {"horizon", "sigma"}:
+        return float(text) if text else math.nan
+    if column in _FIXED:
+        return text
+    if text == "":  # a grid column
+        return None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def load_rows(path: Path | str) -> tuple[list[str], list[dict[str, Any]]]:
+    """The header and the rows of ``episodes.csv`` with numbers parsed (NaN where blank).
+
+    Grid cells are parsed as JSON where they are JSON (numbers, lists), else kept as text.
+    """
+    path = Path(path)
+    if path.is_dir():
+        path = path / EPISODES_FILE
+    if not path.is_file():
+        raise ResultsError(f"no results at {path}: run `acp eval EXPERIMENT.yaml --out DIR` first")
+    header, raw = read_raw(path)
+    return header, [
+        {c: _parse_cell(c, r.get(c) or "") for c in header}
+        for r in raw
+        if None not in r and all(v is not None for v in r.values())
+    ]
+
+
+def rewrite_without(path: Path, drop_ids: set[str]) -> int:
+    """Rewrite ``path`` atomically without the rows whose ``episode_id`` is in ``drop_ids``."""
+    with Path(path).open(newline="", encoding="utf-8") as f:
+        lines = f.read().splitlines(keepends=True)
+    if not lines:
+        return 0
+    keep = [lines[0]]
+    for ln in lines[1:]:
+        cells = next(csv.reader(io.StringIO(ln)), [])
+        if not cells or cells[0] not in drop_ids:
+            keep.append(ln)
+    tmp = Path(path).with_suffix(".csv.tmp")
+    tmp.write_text("".join(keep), encoding="utf-8")
+    os.replace(tmp, path)
+    return len(lines) - len(keep)

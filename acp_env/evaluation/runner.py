@@ -1,0 +1,400 @@
+"""``acp eval``: run an experiment into a results folder, resumably, then summarise and plot.
+
+>>> from acp_env.evaluation import run_experiment
+>>> report = run_experiment("configs/experiments/smoke.yaml", "runs/smoke", workers=2)
+
+The results folder ``DIR``:
+
+=======================  ========================================================================
+``episodes.csv``         one row per finished episode (:mod:`~acp_env.evaluation.results`)
+``experiment.yaml``      the experiment as run (the file's text)
+``meta.json``            package and Python versions, the machine, and one entry per run
+                         (backend, workers, episodes run / failed, start and end)
+``traces/ID.npz``        per-step traces when ``traces: true`` (or ``--traces``)
+``snapshots/*.npz``      the data of the Fig. 2-style snapshot (``acp plot`` redraws it)
+``summary.csv`` / .md    per (scenario, method, mode, grid point) statistics
+``plots/*.png``          the figures (:mod:`~acp_env.evaluation.plots`)
+=======================  ========================================================================
+
+Order of work: validate everything first (the experiment, every scenario variant, every method
+with its options: a bad one is an :class:`ExperimentError` before any episode runs), write the
+experiment and the metadata, run the episodes not yet in ``episodes.csv`` (``resume``), append
+each row as it arrives, then write the summary, the snapshot and the plots.
+
+An interruption (Ctrl-C, or SIGTERM) stops the run and raises :class:`RunInterrupted`; every row
+written so far stays, and ``resume=True`` runs the rest.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import datetime
+import hashlib
+import json
+import platform
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+import acp_env
+from acp_env.evaluation.backends import EpisodeFn, default_workers, run_specs
+from acp_env.evaluation.config import ExperimentConfig, ExperimentError, load_experiment
+from acp_env.evaluation.episode import EpisodeOutcome, run_spec
+from acp_env.evaluation.results import (
+    EPISODES_FILE,
+    EpisodeLog,
+    ResultsError,
+    columns_for,
+    read_raw,
+    repair,
+    rewrite_without,
+)
+from acp_env.evaluation.specs import EpisodeSpec, expand
+
+__all__ = ["RunInterrupted", "RunReport", "check_methods", "prepare", "run_experiment"]
+
+TRACES_DIR = "traces"
+
+
+@dataclass
+class RunReport:
+    """What a run did. Counts are episodes; ``wall_time_s`` [s] is the whole call."""
+
+    out_dir: Path
+    total: int  # episodes in the experiment
+    already_done: int  # found in episodes.csv and skipped
+    ran: int  # finished in this run (ok or error)
+    failed: int  # of those, status=error
+    interrupted: bool = False
+    wall_time_s: float = 0.0
+
+    @property
+    def remaining(self) -> int:
+        return self.total - self.already_done - self.ran
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """The run was interrupted; ``report`` says how far it got (the rows written are kept)."""
+
+    def __init__(self, report: RunReport) -> None:
+        super().__init__("interrupted")
+        self.report = report
+
+
+# ---------------------------------------------------------------------- validation
+
+
+def check_methods(specs: list[EpisodeSpec]) -> None:
+    """Build every distinct (policy, options) once on its first scenario; fail on a bad one.
+
+    Catches unknown policies, unknown or bad options and policies that do not import, before
+    any episode runs.
+    """
+    from acp_env.env import ACPParallelEnv
+    from acp_env.policies import available_policies, make_policy
+
+    names = available_policies()
+    seen: set[str] = set()
+    for spec in specs:
+        key = json.dumps([spec.method, spec.policy, spec.options], sort_keys=True, default=str)
+        if key in seen:
+            continue
+        seen.add(key)
+        where = f"method '{spec.method}'"
+        if spec.policy not in names:
+            raise ExperimentError(
+                f"{where}: unknown policy '{spec.policy}'; registered policies "
+                f"are {names} (entry-point group 'acp_env.policies')"
+            )
+        try:
+            env = ACPParallelEnv(spec.scenario_config())
+            make_policy(spec.policy, env, **spec.options)
+            env.close()
+        except ValueError as exc:
+            raise ExperimentError(f"{where} on scenario '{spec.scenario}': {exc}") from None
+        except Exception as exc:  # e.g. a policy module that does not import
+            raise ExperimentError(
+                f"{where}: policy '{spec.policy}' could not be built: {type(exc).__name__}: {exc}"
+            ) from None
+
+
+def prepare(
+    experiment: ExperimentConfig | str | Path | Mapping[str, Any],
+    base_dir: Path | None = None,
+) -> tuple[ExperimentConfig, list[EpisodeSpec], str]:
+    """Load (if needed), expand and check an experiment: (config, specs, YAML text to save)."""
+    if isinstance(experiment, ExperimentConfig):
+        config, base = experiment, base_dir or Path.cwd()
+        text = yaml.safe_dump(
+            config.model_dump(mode="json", exclude_defaults=True), sort_keys=False
+        )
+    else:
+        config, base, text = load_experiment(experiment)
+        base = base_dir or base
+    specs = expand(config, base)
+    check_methods(specs)
+    return config, specs, text
+
+
+# ---------------------------------------------------------------------- the results folder
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+def _package_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("acp")
+    except PackageNotFoundError:
+        return acp_env.__version__
+
+
+def _meta(
+    out_dir: Path, config: ExperimentConfig, text: str, columns: list[str], n_episodes: int
+) -> dict[str, Any]:
+    import numpy
+
+    path = out_dir / "meta.json"
+    runs: list[dict[str, Any]] = []
+    if path.is_file():
+        with contextlib.suppress(ValueError, OSError):
+            runs = list(json.loads(path.read_text(encoding="utf-8")).get("runs", []))
+    return {
+        "experiment": config.name,
+        "experiment_sha256": hashlib.sha256(text.encode("utf-8")).hexdigest(),
+        "acp_version": _package_version(),
+        "python": sys.version.split()[0],
+        "numpy": numpy.__version__,
+        "platform": platform.platform(),
+        "n_episodes": n_episodes,
+        "columns": columns,
+        "runs": runs,
+    }
+
+
+def _write_json(path: Path, data: Any) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    tmp.replace(path)
+
+
+def _existing(
+    out_dir: Path,
+    columns: list[str],
+    resume: bool,
+    retry_errors: bool,
+) -> tuple[set[str], int]:
+    """Episode ids already in ``episodes.csv`` (after repair); and the rows dropped by repair."""
+    path = out_dir / EPISODES_FILE
+    if not path.exists() or path.stat().st_size == 0:
+        return set(), 0
+    if not resume:
+        raise ResultsError(
+            f"{path} already holds results: pass --resume to run only the "
+            "missing episodes, or choose another --out"
+        )
+    dropped = repair(path)
+    header, rows = read_raw(path)
+    if header != columns:
+        raise ResultsError(
+            f"cannot resume into {out_dir}: its episodes.csv has the columns "
+            f"{header}, this experiment writes {columns} (the grid changed?); "
+            "use another --out"
+        )
+    if retry_errors:
+        failed = {r["episode_id"] for r in rows if r.get("status") == "error"}
+        if failed:
+            rewrite_without(path, failed)
+            rows = [r for r in rows if r["episode_id"] not in failed]
+    return {r["episode_id"] for r in rows}, dropped
+
+
+def _save_trace(out_dir: Path, outcome: EpisodeOutcome) -> None:
+    import numpy as np
+
+    if outcome.trace is None:
+        return
+    folder = out_dir / TRACES_DIR
+    folder.mkdir(exist_ok=True)
+    target = folder / f"{outcome.row['episode_id']}.npz"
+    tmp = folder / f"{outcome.row['episode_id']}.tmp.npz"
+    np.savez_compressed(tmp, allow_pickle=False, **outcome.trace)
+    tmp.replace(target)
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Treat SIGTERM like Ctrl-C while the run is on (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _progress(total: int, initial: int, enabled: bool) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        unit="ep",
+        desc="episodes",
+        disable=not enabled,
+        dynamic_ncols=True,
+        smoothing=0.1,
+        file=sys.stderr,
+    )
+
+
+# ---------------------------------------------------------------------- the run
+
+
+def run_experiment(
+    experiment: ExperimentConfig | str | Path | Mapping[str, Any],
+    out_dir: str | Path,
+    *,
+    workers: int | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    resume: bool = False,
+    retry_errors: bool = False,
+    traces: bool | None = None,
+    progress: bool = True,
+    finish: bool = True,
+    episode_fn: EpisodeFn = run_spec,
+    base_dir: Path | None = None,
+) -> RunReport:
+    """Run every episode of ``experiment`` not yet in ``out_dir/episodes.csv``.
+
+    ``workers``: local processes (default: the cores) or Ray tasks in flight (default: the
+    cluster's CPUs). ``resume``: keep the rows there and run the rest (without it an existing
+    results file is an error); ``retry_errors``: with ``resume``, run failed episodes again.
+    ``traces`` overrides the experiment's ``traces``. ``finish``: write the summary, the
+    snapshot and the plots at the end. ``episode_fn`` runs one spec (tests inject failures).
+
+    Raises :class:`ExperimentError` / :class:`ResultsError` for bad input before anything runs,
+    :class:`RunInterrupted` on Ctrl-C or SIGTERM.
+    """
+    t_start = time.perf_counter()
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {workers}")
+    config, specs, text = prepare(experiment, base_dir)
+    if traces is not None:
+        specs = [dataclasses.replace(s, traces=traces) for s in specs]
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    columns = columns_for(config.grid)
+    done_ids, repaired = _existing(out, columns, resume, retry_errors)
+    if repaired:
+        print(
+            f"acp eval: dropped {repaired} partly written row(s) from {out / EPISODES_FILE}; "
+            "those episodes run again",
+            file=sys.stderr,
+        )
+    ids = {s.episode_id for s in specs}
+    stale = len(done_ids - ids)
+    if stale:
+        print(
+            f"acp eval: {stale} row(s) in {out / EPISODES_FILE} are not episodes of this "
+            "experiment (it changed since); they are kept",
+            file=sys.stderr,
+        )
+    todo = [s for s in specs if s.episode_id not in done_ids]
+    already = len(specs) - len(todo)
+
+    (out / "experiment.yaml").write_text(text, encoding="utf-8")
+    meta = _meta(out, config, text, columns, len(specs))
+    run_entry: dict[str, Any] = {
+        "started": _now(),
+        "backend": backend,
+        "address": address,
+        "workers": workers or (default_workers() if backend == "local" else None),
+        "to_run": len(todo),
+        "ran": 0,
+        "failed": 0,
+        "finished": None,
+        "interrupted": False,
+    }
+    meta["runs"].append(run_entry)
+    _write_json(out / "meta.json", meta)
+
+    report = RunReport(out, len(specs), already, 0, 0)
+    bar = _progress(len(specs), already, progress)
+    try:
+        with _sigterm_as_interrupt(), EpisodeLog(out / EPISODES_FILE, columns) as log:
+            outcomes = run_specs(todo, episode_fn, backend, workers, address)
+            try:
+                for outcome in outcomes:
+                    _save_trace(out, outcome)  # first, so that a row's trace is always there
+                    log.write(outcome.row)
+                    report.ran += 1
+                    if outcome.row.get("status") != "ok":
+                        report.failed += 1
+                        bar.write(
+                            f"episode {outcome.row.get('episode_id')} "
+                            f"({outcome.row.get('scenario')}, {outcome.row.get('method')}, "
+                            f"seed {outcome.row.get('seed')}) failed: "
+                            f"{outcome.row.get('message')}"
+                        )
+                    bar.set_postfix(failed=report.failed, refresh=False)
+                    bar.update(1)
+            finally:
+                close = getattr(outcomes, "close", None)
+                if close is not None:
+                    close()
+    except KeyboardInterrupt:
+        report.interrupted = True
+        raise RunInterrupted(report) from None
+    finally:
+        bar.close()
+        report.wall_time_s = time.perf_counter() - t_start
+        run_entry.update(
+            ran=report.ran, failed=report.failed, finished=_now(), interrupted=report.interrupted
+        )
+        _write_json(out / "meta.json", meta)
+
+    if finish:
+        finish_results(out, config, specs, progress)
+    report.wall_time_s = time.perf_counter() - t_start
+    return report
+
+
+def finish_results(
+    out: Path, config: ExperimentConfig, specs: list[EpisodeSpec], verbose: bool = True
+) -> None:
+    """Summary tables, the snapshot (if enabled) and every plot of a results folder."""
+    from acp_env.evaluation.plots import plot_all
+    from acp_env.evaluation.snapshot import capture_snapshot
+    from acp_env.evaluation.summary import write_summary
+
+    write_summary(out)
+    if config.snapshot.enabled:
+        try:
+            capture_snapshot(config, specs, out)
+        except Exception as exc:  # a figure must not fail the run whose rows are written
+            print(f"acp eval: snapshot skipped: {type(exc).__name__}: {exc}", file=sys.stderr)
+    written = plot_all(out)
+    if verbose:
+        print(
+            f"acp eval: {out / 'summary.md'}, {len(written)} plot(s) in {out / 'plots'}",
+            file=sys.stderr,
+        )

@@ -1,0 +1,165 @@
+"""Expanding an experiment into episode specs, each with a stable id.
+
+An :class:`EpisodeSpec` is everything one episode needs, as plain data (it pickles to a process
+pool or a Ray cluster, and a worker needs no file of ours): the resolved scenario config (after
+every override), the policy name and options, and the seed. The episode is seeded by its own seed
+only (``env.reset(seed)``, ``policy.reset(seed)``), so its result does not depend on the worker or
+the order; seeds are shared across methods and parameters (common random numbers: seed 3 places
+the child the same way for every method).
+
+The episode id is a hash of the spec's identity (labels, the resolved scenario, policy, options,
+seed, guard radius): ``--resume`` matches rows by it, so a changed scenario file or option is a
+new episode, and a changed seed count only adds or drops episodes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from acp_env.config import ScenarioConfig, ScenarioError, load_scenario
+from acp_env.evaluation.config import ExperimentConfig, ExperimentError, MethodEntry, ScenarioEntry
+
+__all__ = ["EpisodeSpec", "episode_id", "expand", "resolve_scenario", "scenario_source"]
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode of an experiment, as plain data.
+
+    ``scenario`` and ``method`` are labels; ``config`` is the resolved scenario as a JSON-ready
+    dict (``ScenarioConfig.model_dump(mode="json")``); ``overrides`` the scenario overrides that
+    made it from the file (for the results table); ``params`` this episode's grid values.
+    """
+
+    scenario: str
+    method: str
+    policy: str
+    seed: int
+    config: dict[str, Any]
+    overrides: dict[str, Any]
+    options: dict[str, Any]
+    params: dict[str, Any]
+    guard_radius_m: float = 3.0  # [m]
+    traces: bool = False
+    episode_id: str = field(default="")
+
+    def __post_init__(self) -> None:
+        if not self.episode_id:
+            object.__setattr__(self, "episode_id", episode_id(self))
+
+    def scenario_config(self) -> ScenarioConfig:
+        """The validated scenario config of this episode."""
+        return ScenarioConfig.model_validate(self.config)
+
+
+def episode_id(spec: EpisodeSpec) -> str:
+    """16 hex digits of SHA-256 over the spec's identity (not its traces flag)."""
+    identity = {
+        "scenario": spec.scenario,
+        "method": spec.method,
+        "policy": spec.policy,
+        "seed": spec.seed,
+        "config": spec.config,
+        "options": spec.options,
+        "guard_radius_m": spec.guard_radius_m,
+    }
+    text = json.dumps(identity, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
+def scenario_source(entry: ScenarioEntry, base_dir: Path) -> str | Path:
+    """A shipped name as is; a ``.yaml`` path resolved against the experiment's folder."""
+    path = Path(entry.name)
+    if path.suffix in {".yaml", ".yml"}:
+        return path if path.is_absolute() else base_dir / path
+    return entry.name
+
+
+def resolve_scenario(
+    entry: ScenarioEntry, overrides: dict[str, Any], base_dir: Path, where: str
+) -> ScenarioConfig:
+    """Load ``entry`` with ``overrides``; a bad field becomes an :class:`ExperimentError`."""
+    try:
+        return load_scenario(scenario_source(entry, base_dir), overrides=overrides)
+    except ScenarioError as exc:
+        raise ExperimentError(f"{where}: {exc}") from None
+
+
+def _grid_points(grid: dict[str, list[Any]]) -> list[dict[str, Any]]:
+    keys = list(grid)
+    return [
+        dict(zip(keys, values, strict=True))
+        for values in itertools.product(*(grid[k] for k in keys))
+    ]
+
+
+def _episode_overrides(
+    experiment: ExperimentConfig, entry: ScenarioEntry, mode: str | None, point: dict[str, Any]
+) -> dict[str, Any]:
+    """Scenario overrides by precedence: episode block < entry overrides < grid."""
+    out: dict[str, Any] = {}
+    if experiment.episode.max_time is not None:
+        out["episode.max_time"] = experiment.episode.max_time
+    if mode is not None:
+        out["episode.mode"] = mode
+    out.update({k.replace("__", "."): v for k, v in entry.overrides.items()})
+    out.update({k: v for k, v in point.items() if k in experiment.scenario_grid})
+    return out
+
+
+def _options(
+    method: MethodEntry, point: dict[str, Any], method_keys: dict[str, list[Any]]
+) -> dict[str, Any]:
+    options = method.options
+    options.update({k: v for k, v in point.items() if k in method_keys})
+    return options
+
+
+def expand(experiment: ExperimentConfig, base_dir: Path | str = ".") -> list[EpisodeSpec]:
+    """Every episode of ``experiment`` in a fixed order: scenario, grid point, method, seed.
+
+    Each distinct (scenario, overrides) is loaded and validated once; a bad override raises
+    :class:`ExperimentError` naming the scenario entry and the grid point.
+    """
+    base = Path(base_dir)
+    modes: list[str | None] = list(experiment.episode.modes or []) or [None]
+    method_keys = experiment.method_grid
+    grid = dict(experiment.grid)
+    specs: list[EpisodeSpec] = []
+    for k, entry in enumerate(experiment.scenarios):
+        for mode in modes:
+            for point in _grid_points(grid):
+                overrides = _episode_overrides(experiment, entry, mode, point)
+                where = f"scenarios[{k}] ({entry.key})" + (f" at {point}" if point else "")
+                config = resolve_scenario(entry, overrides, base, where)
+                config_data = config.model_dump(mode="json")
+                params = dict(point)
+                for method in experiment.methods:
+                    options = _options(method, point, method_keys)
+                    for seed in experiment.seed_list:
+                        specs.append(
+                            EpisodeSpec(
+                                scenario=entry.key,
+                                method=method.key,
+                                policy=method.name,
+                                seed=seed,
+                                config=config_data,
+                                overrides=overrides,
+                                options=options,
+                                params=params,
+                                guard_radius_m=experiment.guard_radius_m,
+                                traces=experiment.traces,
+                            )
+                        )
+    ids = [s.episode_id for s in specs]
+    if len(set(ids)) != len(ids):  # only if two entries resolve to the very same episode
+        raise ExperimentError(
+            "two episodes of the experiment are identical (same labels, "
+            "scenario, options and seed); check the scenarios and methods"
+        )
+    return specs

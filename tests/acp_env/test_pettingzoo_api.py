@@ -1,0 +1,62 @@
+"""PettingZoo's own test utilities on every shipped scenario (render_test lives in test_render)."""
+
+from __future__ import annotations
+
+import warnings
+
+import pettingzoo
+import pytest
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, seed_test, state_test
+
+import acp_env
+from acp_env.config import ScenarioConfig
+
+SCENARIOS = acp_env.list_scenarios()
+SHORT = {"episode.max_time": 3.0}  # 15 steps: the API tests also see the episode end
+
+
+@pytest.fixture(autouse=True)
+def _warnings_are_errors():
+    """PettingZoo reports many API problems only as warnings."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        yield
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_parallel_api(name: str) -> None:
+    parallel_api_test(acp_env.parallel_env(name), num_cycles=60)
+    parallel_api_test(acp_env.parallel_env(name, **SHORT), num_cycles=60)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_parallel_seed(name: str) -> None:
+    # Within an episode only: the final infos hold NaN metrics (e.g. no detection yet), which
+    # PettingZoo's data_equivalence compares with ``==``; test_determinism covers episode ends.
+    parallel_seed_test(lambda: acp_env.parallel_env(name), num_cycles=15)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_aec_api(name: str) -> None:
+    api_test(acp_env.env(name), num_cycles=30)
+    api_test(acp_env.env(name, **SHORT), num_cycles=30)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_aec_seed_and_state(name: str) -> None:
+    seed_test(lambda: acp_env.env(name), num_cycles=15)
+    state_test(acp_env.env(name), acp_env.parallel_env(name), num_cycles=10)
+
+
+def test_apis_on_a_hand_made_scenario(small_scenario: ScenarioConfig) -> None:
+    parallel_api_test(acp_env.ACPParallelEnv(small_scenario), num_cycles=40)
+    parallel_seed_test(lambda: acp_env.parallel_env(small_scenario), num_cycles=20)
+    api_test(acp_env.env(small_scenario, **SHORT), num_cycles=30)
+
+
+def test_registered_with_pettingzoo() -> None:
+    for name in SCENARIOS:
+        env = pettingzoo.make("parallel", f"acp/{name}-v0")
+        assert isinstance(env, acp_env.ACPParallelEnv) and env.config.name == name
+    aec = pettingzoo.make("aec", "acp/search-v0", **{"robots.count": 2})
+    assert aec.possible_agents == ["robot_0", "robot_1"]

@@ -1,0 +1,100 @@
+"""Expansion of an experiment into episode specs: the product, precedence, stable ids."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from acp_env.evaluation.config import ExperimentConfig, load_experiment
+from acp_env.evaluation.specs import EpisodeSpec, episode_id, expand
+
+
+def experiment(**changes: object) -> ExperimentConfig:
+    data: dict[str, object] = {
+        "scenarios": [{"name": "two_rooms", "overrides": {"robots.count": 3}}],
+        "methods": [{"name": "random", "hold_s": 0.4}, {"name": "lawnmower"}],
+        "seeds": 2,
+    }
+    data.update(changes)
+    return load_experiment(data).config
+
+
+def test_expansion_is_the_product_in_a_fixed_order() -> None:
+    specs = expand(experiment(grid={"robots.count": [1, 2], "hold_s": [0.2, 1.0]}), ".")
+    assert len(specs) == 1 * 4 * 2 * 2  # scenarios x grid points x methods x seeds
+    first = specs[0]
+    assert (first.scenario, first.method, first.seed) == ("two_rooms", "random", 0)
+    assert first.params == {"robots.count": 1, "hold_s": 0.2}
+    assert [s.seed for s in specs[:2]] == [0, 1]
+    assert [s.method for s in specs[:4]] == ["random", "random", "lawnmower", "lawnmower"]
+
+
+def test_precedence_episode_block_then_entry_then_grid() -> None:
+    specs = expand(
+        experiment(episode={"max_time": 30.0, "mode": "find"}, grid={"robots.count": [2]}), "."
+    )
+    cfg = specs[0].scenario_config()
+    assert cfg.episode.max_time == 30.0 and cfg.episode.mode == "find"
+    assert cfg.robots.count == 2  # the grid beats the entry's robots.count: 3
+    assert specs[0].overrides["robots.count"] == 2
+
+
+def test_grid_method_options_beat_the_entry_options() -> None:
+    specs = expand(
+        experiment(methods=[{"name": "random", "hold_s": 0.4}], grid={"hold_s": [2.0]}), "."
+    )
+    assert {s.options["hold_s"] for s in specs} == {2.0}
+
+
+def test_a_list_of_modes_is_an_axis() -> None:
+    specs = expand(experiment(episode={"mode": ["find", "track"]}), ".")
+    assert [s.config["episode"]["mode"] for s in specs] == ["find"] * 4 + ["track"] * 4
+    assert len({s.episode_id for s in specs}) == 8
+
+
+def test_ids_are_stable_and_depend_on_every_part_of_the_identity() -> None:
+    a = expand(experiment(), ".")
+    b = expand(experiment(), ".")
+    assert [s.episode_id for s in a] == [s.episode_id for s in b]
+    spec = a[0]
+    assert len(spec.episode_id) == 16
+    assert episode_id(spec) == spec.episode_id
+    for change in (
+        {"seed": 99},
+        {"options": {"hold_s": 0.5}},
+        {"method": "other"},
+        {"config": {**spec.config, "filter": {**spec.config["filter"], "n_particles": 17}}},
+    ):
+        other = dataclasses.replace(spec, episode_id="", **change)  # type: ignore[arg-type]
+        assert other.episode_id != spec.episode_id, change
+    traced = dataclasses.replace(spec, episode_id="", traces=True)
+    assert traced.episode_id == spec.episode_id  # traces do not change the episode
+
+
+def test_seed_list_and_more_seeds_keep_the_old_ids() -> None:
+    two = {s.episode_id for s in expand(experiment(seeds=2), ".")}
+    three = {s.episode_id for s in expand(experiment(seeds=3), ".")}
+    assert two < three
+    listed = expand(experiment(seeds=[5, 9]), ".")
+    assert sorted({s.seed for s in listed}) == [5, 9]
+
+
+def test_relative_scenario_paths_resolve_against_the_experiment_file(tmp_path) -> None:
+    from acp_env.config import config_dir
+
+    (tmp_path / "sc").mkdir()
+    (tmp_path / "sc" / "mine.yaml").write_text(
+        (config_dir() / "scenarios" / "two_rooms.yaml").read_text()
+    )
+    path = tmp_path / "exp.yaml"
+    path.write_text("scenarios: [{name: sc/mine.yaml}]\nmethods: [{name: random}]\nseeds: 1\n")
+    config, base, _ = load_experiment(path)
+    specs = expand(config, base)
+    assert specs[0].scenario == "mine"  # the label is the file's stem
+    assert isinstance(specs[0], EpisodeSpec)
+
+
+def test_same_episode_twice_is_rejected() -> None:
+    with pytest.raises(ValueError, match="label"):
+        experiment(scenarios=[{"name": "two_rooms"}, {"name": "two_rooms"}])

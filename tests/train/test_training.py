@@ -1,0 +1,182 @@
+"""``acp train`` end to end: determinism, smoke run → resume → load → an episode, mixed teams."""
+
+from __future__ import annotations
+
+import json
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any
+
+import pytest
+import torch
+
+import acp_env
+from acp_env.config import ScenarioConfig, config_dir
+from acp_env.rollout import run_episode
+from train.cli import main as train_main
+from train.config import load_train_config
+from train.policy import SB3Policy, load_model, make_sb3_policy
+from train.trainer import latest_checkpoint, train
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+TINY: dict[str, Any] = {  # a few seconds: 2 copies x 2 robots of the small map, tiny network
+    "name": "tiny",
+    "total_steps": 256,
+    "seed": 5,
+    "env": {"copies": 2, "teammates": "random"},
+    "policy": {
+        "channels": [2, 4],
+        "pool": [2, 2],
+        "features_dim": 8,
+        "state_features": 4,
+        "net_arch": [8],
+    },
+    "ppo": {"n_steps": 32, "batch_size": 64, "n_epochs": 2},
+    "eval": {"at_end": False, "reference": None},
+    "progress_bar": False,
+}
+
+
+def _tiny(small_scenario: ScenarioConfig, tmp_path: Path, **env: Any) -> dict[str, Any]:
+    path = tmp_path / "small.yaml"
+    path.write_text(json.dumps(small_scenario.model_dump(mode="json")))
+    return {**TINY, "env": {**TINY["env"], "scenario": str(path), **env}}
+
+
+def _weights(model_path: Path) -> dict[str, torch.Tensor]:
+    return load_model(model_path, "ppo").policy.state_dict()  # type: ignore[no-any-return]
+
+
+def _same(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) -> bool:
+    return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_same_seed_gives_bit_identical_weights(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    raw = _tiny(small_scenario, tmp_path)
+    a = train(load_train_config(raw), tmp_path / "a")
+    b = train(load_train_config(raw), tmp_path / "b")
+    c = train(load_train_config(raw, {"env.workers": 2}), tmp_path / "c")
+    d = train(load_train_config(raw, {"seed": 6}), tmp_path / "d")
+    assert a.num_timesteps == 256
+    wa = _weights(a.model_path)
+    assert _same(wa, _weights(b.model_path))
+    assert _same(wa, _weights(c.model_path))  # worker processes change nothing
+    assert not _same(wa, _weights(d.model_path))
+
+
+def test_smoke_train_resume_load_episode(tmp_path: Path) -> None:
+    out = tmp_path / "smoke"
+    smoke = str(config_dir() / "train" / "smoke.yaml")
+    assert train_main(["train", smoke, "--out", str(out)]) == 0
+    assert (out / "model.zip").is_file() and (out / "config.yaml").is_file()
+    assert list((out / "tb").glob("events.out.tfevents.*"))
+    rows = (out / "eval.csv").read_text().splitlines()
+    assert rows[0].startswith("num_timesteps,method,seed") and len(rows) == 1 + 2 + 2 + 2
+    checkpoint = latest_checkpoint(out)
+    assert checkpoint is not None and checkpoint.name == "step_000000004096"
+    assert {p.name for p in checkpoint.iterdir()} == {
+        "model.zip",
+        "vecnormalize.pkl",
+        "policy.json",
+    }
+
+    assert (
+        train_main(["train", smoke, "--out", str(out), "--resume", "--set", "total_steps=5120"])
+        == 0
+    )
+    info = json.loads((out / "policy.json").read_text())
+    assert info["num_timesteps"] == 5120 and info["algorithm"] == "ppo"
+    assert latest_checkpoint(out).name == "step_000000005120"  # type: ignore[union-attr]
+    assert len(list((out / "checkpoints").iterdir())) == 2  # keep: 2
+
+    # the acp eval leg: one episode of method sb3 through the rollout loop
+    env = acp_env.parallel_env("two_rooms", **{"episode.max_time": 20.0, "filter.n_particles": 300})
+    policy = make_sb3_policy(env, model=out / "model.zip")
+    result = run_episode(env, policy, seed=123)
+    assert result.metrics["steps"] == 100 and result.metrics["mean_policy_ms"] > 0
+    again = run_episode(env, make_sb3_policy(env, model=out), seed=123)
+    assert again.metrics["team_return"] == result.metrics["team_return"]
+
+
+def test_resume_refuses_a_different_config(small_scenario: ScenarioConfig, tmp_path: Path) -> None:
+    raw = _tiny(small_scenario, tmp_path)
+    raw["checkpoint"] = {"every": 128}
+    train(load_train_config(raw), tmp_path / "run")
+    with pytest.raises(ValueError, match="already holds a run"):
+        train(load_train_config(raw), tmp_path / "run")
+    with pytest.raises(ValueError, match=r"differs .* in \['ppo'\]"):
+        train(load_train_config(raw, {"ppo.n_epochs": 3}), tmp_path / "run", resume=True)
+    done = train(load_train_config(raw), tmp_path / "run", resume=True)  # nothing left to do
+    assert done.num_timesteps == 256
+
+
+def test_mixed_team_with_allocation_channel(small_scenario: ScenarioConfig, tmp_path: Path) -> None:
+    raw = _tiny(small_scenario, tmp_path, controlled=["robot_1"], allocation_channel=True)
+    raw["eval"] = {"at_end": True, "episodes": 1, "reference": "random"}
+    raw["normalize"] = {"obs": True}
+    result = train(load_train_config(raw), tmp_path / "mixed")
+    assert set(result.evaluation) >= {"team_return", "completed_frac"}
+    info = json.loads((tmp_path / "mixed" / "policy.json").read_text())
+    assert info["controlled"] == ["robot_1"] and info["allocation_channel"] is True
+    assert info["normalizer"] == "vecnormalize.pkl"
+
+    env = acp_env.ACPParallelEnv(
+        small_scenario.model_copy(
+            update={"episode": small_scenario.episode.model_copy(update={"max_time": 2.0})}
+        )
+    )
+    policy = make_sb3_policy(env, model=result.model_path)
+    assert policy.controlled == ["robot_1"] and policy.teammate is not None
+    assert policy.normalizer is not None and policy.raster is not None
+    obs, infos = env.reset(seed=0)
+    policy.reset(seed=0)
+    actions = policy.act(obs, infos)
+    assert set(actions) == {"robot_0", "robot_1"}
+    assert all(a.shape == (2,) and a.dtype.name == "float32" for a in actions.values())
+    # options override policy.json: the model drives both robots
+    everyone = make_sb3_policy(env, model=result.model_path, controlled=None)
+    assert everyone.controlled == ["robot_0", "robot_1"] and everyone.teammate is None
+    assert run_episode(env, everyone, seed=1).metrics["steps"] == 10
+
+
+def test_sb3_policy_checks_the_observation(small_scenario: ScenarioConfig, tmp_path: Path) -> None:
+    result = train(load_train_config(_tiny(small_scenario, tmp_path)), tmp_path / "t")
+    model = load_model(result.model_path, "ppo")
+    other = acp_env.parallel_env("two_rooms")
+    with pytest.raises(ValueError, match="belief rasters of shape"):
+        SB3Policy(other, model)
+    with pytest.raises(ValueError, match="unknown option"):
+        make_sb3_policy(other, model=result.model_path, horizon=3)
+    with pytest.raises(FileNotFoundError, match="no SB3 model"):
+        make_sb3_policy(other, model=tmp_path / "nowhere")
+    with pytest.raises(ValueError, match="needs model=PATH"):
+        make_sb3_policy(other)
+
+
+def _registered(group: str, name: str) -> bool:
+    return any(ep.name == name for ep in entry_points(group=group))
+
+
+@pytest.mark.skipif(
+    not _registered("acp_env.policies", "sb3"), reason="the sb3 entry point is not installed yet"
+)
+def test_sb3_entry_point(small_scenario: ScenarioConfig, tmp_path: Path) -> None:
+    from acp_env.policies import make_policy
+
+    result = train(load_train_config(_tiny(small_scenario, tmp_path)), tmp_path / "t")
+    env = acp_env.ACPParallelEnv(small_scenario)
+    assert isinstance(make_policy("sb3", env, model=str(result.model_path)), SB3Policy)
+
+
+@pytest.mark.skipif(
+    not _registered("acp_env.commands", "train"),
+    reason="the acp train entry point is not installed yet",
+)
+def test_acp_train_command(capsys: pytest.CaptureFixture[str]) -> None:
+    from acp_env.cli import main as acp_main
+
+    assert acp_main(["train", "smoke", "--set", "total_steps=0"]) == 2
+    assert "total_steps: Input should be greater than or equal to 1" in capsys.readouterr().err

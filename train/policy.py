@@ -1,0 +1,261 @@
+"""A trained stable-baselines3 model as an ``acp_env`` policy: the evaluation method ``sb3``.
+
+    policy = acp_env.policies.make_policy("sb3", env, model="runs/ppo_two_rooms/model.zip")
+    result = acp_env.rollout.run_episode(env, policy, seed=1_000_000)
+
+The model acts for every robot (parameter sharing: one batched forward pass per step), or only
+for the ``controlled`` robots while ``teammates`` (a scripted policy) drive the others — so
+``acp eval`` compares learned and scripted policies on the same seeds.
+
+A saved model folder (``acp train`` writes one per checkpoint and one at the end) holds
+``model.zip`` (SB3), ``vecnormalize.pkl`` (SB3 ``VecNormalize`` statistics) and ``policy.json``:
+what is needed to act as in training — algorithm, controlled robots, teammates, whether the
+observation has the allocation channel, whether observations are normalised. Options given to
+:func:`make_sb3_policy` override ``policy.json``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import pickle
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch as th
+from numpy.typing import NDArray
+
+from acp_env.policies import Policy, make_policy
+from train.wrappers import AllocationRaster
+
+__all__ = ["POLICY_FILE", "SB3Policy", "load_model", "make_sb3_policy", "write_policy_file"]
+
+POLICY_FILE = "policy.json"
+MODEL_FILE = "model.zip"
+NORMALIZER_FILE = "vecnormalize.pkl"
+FORMAT = "acp-sb3-policy/1"
+
+Actions = dict[str, NDArray[np.float32]]
+
+
+@contextlib.contextmanager
+def torch_threads(n: int | None) -> Iterator[None]:
+    """Run the block with ``n`` torch intra-op threads, then restore the previous count."""
+    if n is None:
+        yield
+        return
+    previous = th.get_num_threads()
+    th.set_num_threads(n)
+    try:
+        yield
+    finally:
+        th.set_num_threads(previous)
+
+
+def _algorithms() -> dict[str, Any]:
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}
+
+
+def load_model(path: str | Path, algorithm: str, device: str = "cpu") -> Any:
+    """Load an SB3 model zip saved by ``acp train`` (``algorithm``: ``"ppo"`` or ``"sac"``)."""
+    algorithms = _algorithms()
+    if algorithm not in algorithms:
+        raise ValueError(f"algorithm must be one of {sorted(algorithms)}, got {algorithm!r}")
+    return algorithms[algorithm].load(str(path), device=device)
+
+
+def write_policy_file(
+    folder: Path,
+    *,
+    algorithm: str,
+    controlled: Sequence[str] | None,
+    teammates: str,
+    teammate_options: Mapping[str, Any],
+    allocation_channel: bool,
+    allocation_variant: str,
+    normalize_obs: bool,
+    **extra: Any,
+) -> Path:
+    """Write ``folder/policy.json`` describing how the model in ``folder`` acts."""
+    data = {
+        "format": FORMAT,
+        "algorithm": algorithm,
+        "model": MODEL_FILE,
+        "normalizer": NORMALIZER_FILE if normalize_obs else None,
+        "controlled": list(controlled) if controlled is not None else None,
+        "teammates": teammates,
+        "teammate_options": dict(teammate_options),
+        "allocation_channel": allocation_channel,
+        "allocation_variant": allocation_variant,
+        **extra,
+    }
+    path = folder / POLICY_FILE
+    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    return path
+
+
+class SB3Policy:
+    """Acts with an SB3 model for the ``controlled`` robots and ``teammates`` for the others.
+
+    Args:
+        env: the ``acp_env`` env (or a wrapper of it) the policy acts in.
+        model: a loaded SB3 model (``PPO``/``SAC``) whose observation space matches the env's
+            (plus the allocation channel when ``allocation_channel``).
+        controlled: the robots the model drives (None: every robot).
+        teammates, teammate_options: the scripted policy of the other robots.
+        normalizer: an SB3 ``VecNormalize`` whose observation statistics are applied (or None).
+        allocation_channel, allocation_variant: build the observation as in training
+            (:class:`train.wrappers.AllocationRaster`).
+        deterministic: act with the mean action (True) or sample with SB3's torch generator.
+        torch_threads: torch intra-op threads during the forward pass (restored after; one
+            thread is fastest for a few robots and does not compete with env workers).
+        seed: default seed of the teammates, as for the scripted policies.
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        model: Any,
+        *,
+        controlled: Sequence[str] | None = None,
+        teammates: str = "pf_dwaa",
+        teammate_options: Mapping[str, Any] | None = None,
+        normalizer: Any = None,
+        allocation_channel: bool = False,
+        allocation_variant: Literal["paper", "consistent"] = "consistent",
+        deterministic: bool = True,
+        torch_threads: int | None = 1,
+        seed: int | None = None,
+    ) -> None:
+        self.env = env.unwrapped
+        robots = list(self.env.possible_agents)
+        self.controlled = list(robots if controlled is None else controlled)
+        unknown = [a for a in self.controlled if a not in robots]
+        if unknown:
+            raise ValueError(f"controlled: unknown robot(s) {unknown}; robots are {robots}")
+        self.model = model
+        self.normalizer = normalizer
+        self.deterministic = deterministic
+        self.torch_threads = torch_threads
+        self.raster = AllocationRaster(self.env, allocation_variant) if allocation_channel else None
+        self._check_spaces()
+        scripted = [a for a in robots if a not in self.controlled]
+        self.teammate: Policy | None = (
+            make_policy(teammates, env, seed=seed, **dict(teammate_options or {}))
+            if scripted
+            else None
+        )
+        self.forward_ms: list[float] = []
+
+    def _check_spaces(self) -> None:
+        expected = self.model.observation_space["belief"].shape
+        space = self.env.observation_space(self.env.possible_agents[0])
+        got = space["belief"].shape
+        if self.raster is not None:
+            got = (got[0] + 1, *got[1:])
+        if tuple(expected) != tuple(got):
+            raise ValueError(
+                f"the model expects belief rasters of shape {tuple(expected)}, this "
+                f"env gives {tuple(got)}"
+                f"{' with the allocation channel' if self.raster else ''}: evaluate "
+                "on the scenario (observation.cell, map) the model was trained on"
+            )
+
+    def reset(self, seed: int | None = None) -> None:
+        self.forward_ms = []
+        if self.teammate is not None:
+            self.teammate.reset(seed=seed)
+
+    def act(self, observations: dict[str, Any], infos: dict[str, dict[str, Any]]) -> Actions:
+        learners = [a for a in observations if a in self.controlled]
+        actions: Actions = {}
+        if learners:
+            t0 = time.perf_counter()
+            obs = {a: observations[a] for a in learners}
+            if self.raster is not None:
+                obs = self.raster.add(obs)
+            batch = {key: np.stack([obs[a][key] for a in learners]) for key in ("belief", "state")}
+            if self.normalizer is not None:
+                batch = self.normalizer.normalize_obs(batch)
+            with torch_threads(self.torch_threads):
+                out, _ = self.model.predict(batch, deterministic=self.deterministic)
+            actions.update(
+                {a: np.asarray(out[j], dtype=np.float32) for j, a in enumerate(learners)}
+            )
+            self.forward_ms.append(1e3 * (time.perf_counter() - t0))
+        others = [a for a in observations if a not in self.controlled]
+        if others and self.teammate is not None:
+            actions.update(self.teammate.act({a: observations[a] for a in others}, infos))
+        return actions
+
+    def metrics(self) -> dict[str, Any]:
+        """``mean_policy_ms``/``p95_policy_ms`` (observation + forward), then the teammates'."""
+        times = np.asarray(self.forward_ms)
+        out: dict[str, Any] = {
+            "mean_policy_ms": float(times.mean()) if len(times) else float("nan"),
+            "p95_policy_ms": float(np.percentile(times, 95)) if len(times) else float("nan"),
+        }
+        teammate_metrics = getattr(self.teammate, "metrics", None)
+        if callable(teammate_metrics):
+            out.update(teammate_metrics())
+        return out
+
+
+def _model_folder(model: str | Path) -> tuple[Path, Path]:
+    path = Path(model)
+    if path.is_dir():
+        path = path / MODEL_FILE
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"model=PATH: no SB3 model at {path} (give a model.zip or the "
+            "folder acp train wrote it to)"
+        )
+    return path.parent, path
+
+
+def make_sb3_policy(env: Any, model: str | Path | None = None, **options: Any) -> SB3Policy:
+    """Entry point of the ``sb3`` method: ``make_policy("sb3", env, model=PATH, **options)``.
+
+    ``model`` is a ``model.zip`` written by ``acp train`` (or its folder). ``options`` override
+    the folder's ``policy.json``: ``algorithm``, ``controlled``, ``teammates``,
+    ``teammate_options``, ``allocation_channel``, ``allocation_variant``, and the keyword
+    arguments of :class:`SB3Policy` (``deterministic``, ``torch_threads``, ``seed``);
+    ``device`` (default ``"cpu"``) places the network.
+    """
+    if model is None:
+        raise ValueError("the sb3 method needs model=PATH (a model.zip written by acp train)")
+    folder, zip_path = _model_folder(model)
+    info_path = folder / POLICY_FILE
+    info: dict[str, Any] = (
+        json.loads(info_path.read_text(encoding="utf-8")) if info_path.is_file() else {}
+    )
+    keys = {
+        "algorithm",
+        "controlled",
+        "teammates",
+        "teammate_options",
+        "allocation_channel",
+        "allocation_variant",
+        "deterministic",
+        "torch_threads",
+        "seed",
+        "device",
+    }
+    unknown = sorted(set(options) - keys)
+    if unknown:
+        raise ValueError(f"sb3: unknown option(s) {unknown}; options are {sorted(keys)}")
+    settings = {k: info[k] for k in keys & set(info)} | options
+    device = settings.pop("device", "cpu")
+    algorithm = settings.pop("algorithm", "ppo")
+    normalizer = None
+    if info.get("normalizer"):
+        with open(folder / info["normalizer"], "rb") as f:
+            normalizer = pickle.load(f)  # SB3's own format (VecNormalize.save); trusted files
+        normalizer.training = False
+    loaded = load_model(zip_path, algorithm, device)
+    return SB3Policy(env, loaded, normalizer=normalizer, **settings)

@@ -1,0 +1,483 @@
+"""``train(config, out_dir)``: one training run from a :class:`train.config.TrainConfig`.
+
+Reads top to bottom: env copies → VecMonitor → VecNormalize → model (PPO or SAC with the
+default :class:`train.features.BeliefCNN`) → callbacks → ``learn`` → final model. The output
+folder::
+
+    OUT/config.yaml                      the resolved config (a resumed run must match it)
+    OUT/tb/                              TensorBoard logs (SB3's train/*, rollout/*; episode/*,
+                                         eval/*, eval_reference/*)
+    OUT/eval.csv                         one row per evaluation episode (learned and reference)
+    OUT/checkpoints/step_<N>/            model.zip, vecnormalize.pkl, policy.json every
+                                         checkpoint.every agent-steps
+    OUT/model.zip, vecnormalize.pkl, policy.json   the final model
+
+Determinism: SB3 is seeded through its ``seed`` argument (which also seeds env copy k with
+``seed + k`` through the adapter's ``seed()``); torch runs ``torch_threads`` intra-op threads
+(restored afterwards). The same config gives bit-identical weights, with or without worker
+processes. A resumed run continues from the last checkpoint's ``num_timesteps`` (no step lost or
+repeated) and reseeds with ``seed + num_timesteps``, so it is reproducible too, but it is not
+bit-identical to an uninterrupted run (env episodes restart at the resume point).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
+from torch import nn
+
+import acp_env
+from acp_env.policies import make_policy
+from acp_env.rollout import run_episode
+from train.callbacks import (
+    EpisodeMetricsCallback,
+    PeriodicCallback,
+    ProgressBarCallback,
+    TimingCallback,
+)
+from train.config import TrainConfig
+from train.copies import TeamSpec
+from train.features import BeliefCNN
+from train.policy import (
+    MODEL_FILE,
+    NORMALIZER_FILE,
+    SB3Policy,
+    load_model,
+    torch_threads,
+    write_policy_file,
+)
+from train.vec_env import SharedPolicyVecEnv, SubprocSharedPolicyVecEnv
+
+__all__ = ["TrainResult", "build_model", "evaluate", "latest_checkpoint", "make_vec_env", "train"]
+
+CONFIG_FILE = "config.yaml"
+EVAL_FILE = "eval.csv"
+EVAL_COLUMNS = [
+    "num_timesteps",
+    "method",
+    "seed",
+    "team_return",
+    "completion_time_s",
+    "final_accessible_mass",
+    "collisions",
+    "steps",
+    "wall_time_s",
+]
+# fields a resumed run may change: they do not change what is learned
+RESUMABLE_CHANGES = {"total_steps", "eval", "checkpoint", "progress_bar", "description"}
+
+
+@dataclass
+class TrainResult:
+    """What a run produced: the final model and how fast it went."""
+
+    out_dir: Path
+    model_path: Path
+    num_timesteps: int
+    wall_time_s: float
+    agent_steps_per_s: float  # agent-steps of this session over the time in learn()
+    rollout_s: float = 0.0  # of which collecting rollouts (env steps + forward passes)
+    update_s: float = 0.0  # and updating the network
+    evaluation: dict[str, float] = field(default_factory=dict)  # last evaluation's means
+
+
+# ---------------------------------------------------------------------- building blocks
+
+
+def make_vec_env(config: TrainConfig) -> VecEnv:
+    """The parameter-sharing VecEnv of ``config.env`` under ``VecMonitor`` (not normalised)."""
+    env = config.env
+    spec = TeamSpec(
+        env.scenario_config,
+        env.scripted,
+        env.teammates,
+        env.teammate_options,
+        env.allocation_channel,
+        env.allocation_variant,
+    )
+    venv: VecEnv = (
+        SubprocSharedPolicyVecEnv(spec, env.copies, env.workers)
+        if env.workers
+        else SharedPolicyVecEnv(spec, env.copies)
+    )
+    return VecMonitor(venv)
+
+
+def _normalize(config: TrainConfig, venv: VecEnv) -> VecNormalize:
+    n = config.normalize
+    gamma = config.hyperparameters.gamma
+    return VecNormalize(
+        venv,
+        norm_obs=n.obs,
+        norm_reward=n.reward,
+        clip_obs=n.clip_obs,
+        clip_reward=n.clip_reward,
+        gamma=gamma,
+        norm_obs_keys=["state"] if n.obs else None,
+    )
+
+
+def policy_kwargs(config: TrainConfig) -> dict[str, Any]:
+    p = config.policy
+    kwargs: dict[str, Any] = {
+        "net_arch": {
+            "pi": list(p.net_arch),
+            ("vf" if config.algorithm == "ppo" else "qf"): list(p.net_arch),
+        },
+        "activation_fn": {"tanh": nn.Tanh, "relu": nn.ReLU}[p.activation],
+    }
+    if p.extractor == "belief_cnn":
+        kwargs["features_extractor_class"] = BeliefCNN
+        kwargs["features_extractor_kwargs"] = {
+            "channels": tuple(p.channels),
+            "pool": tuple(p.pool),
+            "features_dim": p.features_dim,
+            "state_features": p.state_features,
+        }
+    if config.algorithm == "ppo":
+        kwargs["log_std_init"] = p.log_std_init
+    return kwargs
+
+
+def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
+    """A fresh PPO or SAC with SB3's ``MultiInputPolicy``, seeded with ``config.seed``."""
+    from stable_baselines3 import PPO, SAC
+
+    algorithm = {"ppo": PPO, "sac": SAC}[config.algorithm]
+    return algorithm(
+        "MultiInputPolicy",
+        venv,
+        seed=config.seed,
+        device=config.device,
+        policy_kwargs=policy_kwargs(config),
+        verbose=0,
+        **config.hyperparameters.model_dump(),
+    )
+
+
+def _write_model(model: BaseAlgorithm, config: TrainConfig, folder: Path) -> None:
+    """Write model.zip, vecnormalize.pkl and policy.json into the existing ``folder``."""
+    model.save(folder / MODEL_FILE)
+    normalizer = model.get_vec_normalize_env()
+    if normalizer is not None:
+        normalizer.save(str(folder / NORMALIZER_FILE))
+    env = config.env
+    write_policy_file(
+        folder,
+        algorithm=config.algorithm,
+        controlled=env.controlled,
+        teammates=env.teammates,
+        teammate_options=env.teammate_options,
+        allocation_channel=env.allocation_channel,
+        allocation_variant=env.allocation_variant,
+        normalize_obs=config.normalize.obs,
+        num_timesteps=model.num_timesteps,
+        scenario=env.scenario,
+        scenario_overrides=env.overrides,
+        train_config=config.name,
+        seed=config.seed,
+    )
+
+
+def _save(
+    model: BaseAlgorithm,
+    config: TrainConfig,
+    folder: Path,
+    replace_folder: bool,
+) -> Path:
+    """Save the model into ``folder`` without leaving a half-written model behind.
+
+    ``replace_folder``: write a sibling ``.tmp`` folder and rename it (checkpoints); otherwise
+    write into ``folder/.saving`` and move the files up one by one (the run folder).
+    """
+    tmp = folder.with_name(folder.name + ".tmp") if replace_folder else folder / ".saving"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    _write_model(model, config, tmp)
+    if replace_folder:
+        shutil.rmtree(folder, ignore_errors=True)
+        tmp.rename(folder)
+    else:
+        for path in tmp.iterdir():
+            path.replace(folder / path.name)
+        tmp.rmdir()
+    return folder / MODEL_FILE
+
+
+def latest_checkpoint(out_dir: Path) -> Path | None:
+    """The complete checkpoint folder with the most agent-steps, or None."""
+    folders = [
+        p
+        for p in (Path(out_dir) / "checkpoints").glob("step_*")
+        if p.is_dir() and not p.name.endswith(".tmp") and (p / MODEL_FILE).is_file()
+    ]
+    return max(folders, key=lambda p: int(p.name.removeprefix("step_")), default=None)
+
+
+def _prune(out_dir: Path, keep: int) -> None:
+    if keep <= 0:
+        return
+    folders = sorted(
+        (
+            p
+            for p in (out_dir / "checkpoints").glob("step_*")
+            if p.is_dir() and not p.name.endswith(".tmp")
+        ),
+        key=lambda p: int(p.name.removeprefix("step_")),
+    )
+    for old in folders[:-keep]:
+        shutil.rmtree(old)
+
+
+# ---------------------------------------------------------------------- evaluation
+
+
+def evaluate(policy_factory: Any, config: TrainConfig, method: str) -> list[dict[str, Any]]:
+    """Run ``config.eval.episodes`` episodes on the held-out seeds; one metrics row each.
+
+    ``policy_factory(env)`` builds the policy for a fresh env of the training scenario.
+    """
+    env = acp_env.parallel_env(config.env.scenario_config)
+    policy = policy_factory(env)
+    rows = []
+    for k in range(config.eval.episodes):
+        seed = config.eval.first_seed + k
+        m = run_episode(env, policy, seed=seed).metrics
+        rows.append(
+            {
+                "method": method,
+                "seed": seed,
+                "team_return": m["team_return"],
+                "completion_time_s": m["completion_time_s"],
+                "final_accessible_mass": m["final_accessible_mass"],
+                "collisions": m["collisions_robot_robot"] + m["collisions_robot_wall"],
+                "steps": m["steps"],
+                "wall_time_s": m["wall_time_s"],
+            }
+        )
+    env.close()
+    return rows
+
+
+def _summary(rows: list[dict[str, Any]]) -> dict[str, float]:
+    times = np.array([r["completion_time_s"] for r in rows], dtype=float)
+    done = np.isfinite(times)
+    out = {
+        "team_return": float(np.mean([r["team_return"] for r in rows])),
+        "completed_frac": float(done.mean()),
+        "final_accessible_mass": float(np.mean([r["final_accessible_mass"] for r in rows])),
+        "collisions": float(np.mean([r["collisions"] for r in rows])),
+    }
+    if done.any():
+        out["completion_time_s"] = float(times[done].mean())
+    return out
+
+
+class _Evaluator:
+    """Evaluates the model in training (and, once, the scripted reference) and logs both."""
+
+    def __init__(self, config: TrainConfig, model: BaseAlgorithm, out_dir: Path) -> None:
+        self.config = config
+        self.model = model
+        self.path = out_dir / EVAL_FILE
+        self.reference = self._saved_reference()
+        self.last: dict[str, float] = {}
+
+    def _saved_reference(self) -> list[dict[str, Any]] | None:
+        """The reference's rows of an earlier session of this run (it is deterministic)."""
+        name, seeds = self.config.eval.reference, self._seeds()
+        if name is None or not self.path.is_file():
+            return None
+        with self.path.open(newline="", encoding="utf-8") as f:
+            rows = [r for r in csv.DictReader(f) if r["method"] == name]
+        by_seed = {int(r["seed"]): r for r in rows}
+        if any(s not in by_seed for s in seeds):
+            return None
+        return [
+            {
+                k: (v if k == "method" else float(v))
+                for k, v in by_seed[s].items()
+                if k != "num_timesteps"
+            }
+            for s in seeds
+        ]
+
+    def _seeds(self) -> list[int]:
+        return [self.config.eval.first_seed + k for k in range(self.config.eval.episodes)]
+
+    def __call__(self, num_timesteps: int) -> None:
+        cfg, env = self.config, self.config.env
+        normalizer = self.model.get_vec_normalize_env() if cfg.normalize.obs else None
+
+        def learned(e: Any) -> SB3Policy:
+            return SB3Policy(
+                e,
+                self.model,
+                controlled=env.controlled,
+                teammates=env.teammates,
+                teammate_options=env.teammate_options,
+                normalizer=normalizer,
+                allocation_channel=env.allocation_channel,
+                allocation_variant=env.allocation_variant,
+                deterministic=cfg.eval.deterministic,
+                torch_threads=None,
+            )
+
+        rows = evaluate(learned, cfg, "sb3")
+        if cfg.eval.reference is not None and self.reference is None:
+            name, options = cfg.eval.reference, cfg.eval.reference_options
+            self.reference = evaluate(lambda e: make_policy(name, e, **options), cfg, name)
+            rows += self.reference
+        self._write(num_timesteps, rows)
+        logger = self.model.logger
+        self.last = _summary([r for r in rows if r["method"] == "sb3"])
+        for key, value in self.last.items():
+            logger.record(f"eval/{key}", value)
+        if self.reference is not None:
+            for key, value in _summary(self.reference).items():
+                logger.record(f"eval_reference/{key}", value)
+        logger.dump(num_timesteps)
+
+    def _write(self, num_timesteps: int, rows: list[dict[str, Any]]) -> None:
+        new = not self.path.is_file()
+        with self.path.open("a", newline="", encoding="utf-8") as f:
+            writer = csv.DictWriter(f, EVAL_COLUMNS)
+            if new:
+                writer.writeheader()
+            for row in rows:
+                writer.writerow({"num_timesteps": num_timesteps, **row})
+
+
+# ---------------------------------------------------------------------- the run
+
+
+def _check_resume(config: TrainConfig, out_dir: Path) -> None:
+    saved_path = out_dir / CONFIG_FILE
+    if not saved_path.is_file():
+        raise FileNotFoundError(f"--resume: {out_dir} holds no run ({CONFIG_FILE} is missing)")
+    saved = yaml.safe_load(saved_path.read_text(encoding="utf-8"))
+    now = config.model_dump(mode="json")
+    changed = sorted(
+        k
+        for k in set(saved) | set(now)
+        if k not in RESUMABLE_CHANGES and saved.get(k) != now.get(k)
+    )
+    if changed:
+        raise ValueError(
+            f"--resume: the config differs from the run's {saved_path} in "
+            f"{changed}; only {sorted(RESUMABLE_CHANGES)} may change on resume"
+        )
+
+
+def train(config: TrainConfig, out_dir: str | Path, resume: bool = False) -> TrainResult:
+    """Train as ``config`` says, writing into ``out_dir`` (see the module docstring).
+
+    ``resume=True`` continues the run in ``out_dir`` from its last checkpoint.
+    """
+    out = Path(out_dir)
+    if resume:
+        _check_resume(config, out)
+        checkpoint = latest_checkpoint(out)
+        if checkpoint is None:
+            raise FileNotFoundError(f"--resume: no checkpoint in {out / 'checkpoints'}")
+    else:
+        if (out / CONFIG_FILE).exists():
+            raise ValueError(
+                f"{out} already holds a run; pass --resume to continue it or choose another --out"
+            )
+        checkpoint = None
+    out.mkdir(parents=True, exist_ok=True)
+    (out / CONFIG_FILE).write_text(
+        yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False), encoding="utf-8"
+    )
+    start = time.perf_counter()
+    with torch_threads(config.torch_threads):
+        venv = make_vec_env(config)
+        try:
+            model = _start(config, venv, checkpoint)
+            result = _learn(config, model, out, start)
+        finally:
+            venv.close()
+    return result
+
+
+def _start(config: TrainConfig, venv: VecEnv, checkpoint: Path | None) -> BaseAlgorithm:
+    """A fresh model, or the checkpoint's (its VecNormalize statistics and step count)."""
+    if checkpoint is None:
+        return build_model(config, _normalize(config, venv))
+    normalizer_path = checkpoint / NORMALIZER_FILE
+    normalized = (
+        VecNormalize.load(str(normalizer_path), venv)
+        if normalizer_path.is_file()
+        else _normalize(config, venv)
+    )
+    normalized.training = True
+    model = load_model(checkpoint / MODEL_FILE, config.algorithm, config.device)
+    model.set_env(normalized)
+    model.set_random_seed(config.seed + model.num_timesteps)
+    return model
+
+
+def _learn(config: TrainConfig, model: BaseAlgorithm, out: Path, start: float) -> TrainResult:
+    model.set_logger(configure(str(out / "tb"), ["tensorboard"]))
+    evaluator = _Evaluator(config, model, out)
+    timing = TimingCallback()
+    callbacks: list[BaseCallback] = [timing, EpisodeMetricsCallback(_n_agents(model))]
+    if config.checkpoint.every:
+
+        def checkpoint(num_timesteps: int) -> None:
+            _save(model, config, out / "checkpoints" / f"step_{num_timesteps:012d}", True)
+            _prune(out, config.checkpoint.keep)
+
+        callbacks.append(PeriodicCallback(config.checkpoint.every, checkpoint))
+    if config.eval.every:
+        callbacks.append(PeriodicCallback(config.eval.every, evaluator))
+    if config.progress_bar:
+        callbacks.append(ProgressBarCallback(config.total_steps))
+    first_step = model.num_timesteps
+    remaining = config.total_steps - first_step
+    t0 = time.perf_counter()
+    if remaining > 0:
+        model.learn(
+            remaining,
+            callback=CallbackList(callbacks),
+            log_interval=1,
+            reset_num_timesteps=first_step == 0,
+            progress_bar=False,
+        )
+    learn_s = time.perf_counter() - t0
+    model_path = _save(model, config, out, False)
+    if config.checkpoint.every and remaining > 0:  # --resume continues from the newest state
+        _save(model, config, out / "checkpoints" / f"step_{model.num_timesteps:012d}", True)
+        _prune(out, config.checkpoint.keep)
+    if config.eval.at_end:
+        evaluator(model.num_timesteps)
+    steps = model.num_timesteps - first_step
+    return TrainResult(
+        out,
+        model_path,
+        model.num_timesteps,
+        time.perf_counter() - start,
+        steps / learn_s if steps else math.nan,
+        timing.rollout_s,
+        timing.update_s,
+        evaluator.last,
+    )
+
+
+def _n_agents(model: BaseAlgorithm) -> int:
+    env = model.get_env()
+    base = env.unwrapped if env is not None else None
+    return int(getattr(base, "n_agents", 1))
