@@ -34,26 +34,39 @@ __version__ = "0.1.0"
 Scenario = str | Path | Mapping[str, Any] | ScenarioConfig
 
 
-def parallel_env(scenario: Scenario = "two_rooms", render_mode: str | None = None,
-                 **overrides: Any) -> ACPParallelEnv:
+def parallel_env(
+    scenario: Scenario = "two_rooms",
+    render_mode: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    **kw_overrides: Any,
+) -> ACPParallelEnv:
     """The parallel env for a shipped scenario name, a YAML path, a mapping or a config.
 
-    ``overrides`` are dotted paths (``**{"robots.count": 3}``) or ``__``-joined
-    (``robots__count=3``).
+    Overrides are dotted paths, given as a mapping (``overrides={"robots.count": 3}``) or as
+    keywords (``**{"robots.count": 3}``, or ``__``-joined: ``robots__count=3``).
     """
-    return ACPParallelEnv(load_scenario(scenario, overrides=overrides), render_mode=render_mode)
+    merged = {**(overrides or {}), **kw_overrides}
+    return ACPParallelEnv(load_scenario(scenario, overrides=merged), render_mode=render_mode)
 
 
-def raw_env(scenario: Scenario = "two_rooms", render_mode: str | None = None,
-            **overrides: Any) -> pettingzoo.AECEnv:
+def raw_env(
+    scenario: Scenario = "two_rooms",
+    render_mode: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    **kw_overrides: Any,
+) -> pettingzoo.AECEnv:
     """The AEC env without PettingZoo's order-enforcing wrapper."""
-    return parallel_to_aec(parallel_env(scenario, render_mode, **overrides))
+    return parallel_to_aec(parallel_env(scenario, render_mode, overrides, **kw_overrides))
 
 
-def env(scenario: Scenario = "two_rooms", render_mode: str | None = None,
-        **overrides: Any) -> pettingzoo.AECEnv:
+def env(
+    scenario: Scenario = "two_rooms",
+    render_mode: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    **kw_overrides: Any,
+) -> pettingzoo.AECEnv:
     """The AEC env (``parallel_to_aec``) with PettingZoo's order-enforcing wrapper."""
-    return wrappers.OrderEnforcingWrapper(raw_env(scenario, render_mode, **overrides))
+    return wrappers.OrderEnforcingWrapper(raw_env(scenario, render_mode, overrides, **kw_overrides))
 
 
 def _register() -> None:

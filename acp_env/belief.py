@@ -48,24 +48,36 @@ def entropy_upper_bound(weights: FloatArray, sigma: float) -> float:
 
 
 def systematic_resample(weights: FloatArray, rng: np.random.Generator) -> NDArray[np.intp]:
-    """(N,) indices drawn by systematic resampling of normalised ``weights`` (N,)."""
+    """(N,) indices drawn by systematic resampling of normalised ``weights`` (N,), in O(N).
+
+    Probes ``(u + j) / N``, ``u ~ U[0, 1)``; particle i receives every probe in
+    ``[c_{i-1}, c_i)`` of the cumulative weights, i.e. ``ceil(N c_i − u) − ceil(N c_{i-1} − u)``
+    copies (the same indices as a ``searchsorted`` of the probes, without the sort cost).
+    """
     n = len(weights)
     cumulative = np.cumsum(weights)
     # round-off leaves the sum a little off 1: rescale it to end at exactly 1, so no probe indexes
     # past the end or lands on a trailing particle of zero weight
     cumulative /= cumulative[-1]
-    probes = (rng.random() + np.arange(n)) / n
-    idx = np.searchsorted(cumulative, probes, side="right")
-    return np.minimum(idx, n - 1)
+    u = rng.random()
+    edges = np.ceil(cumulative * n - u)
+    np.clip(edges, 0, n, out=edges)
+    counts = np.diff(edges, prepend=0.0).astype(np.intp)
+    return np.repeat(np.arange(n), counts)
 
 
 class ParticleFilter:
     """The shared belief over the target position: N weighted particles in the floor plan."""
 
-    def __init__(self, floorplan: FloorPlan, n_particles: int = 1000, sigma: float = 0.15,
-                 rng: np.random.Generator | None = None,
-                 resample: Literal["always", "ess"] = "always", ess_threshold: float = 0.5,
-                 ) -> None:
+    def __init__(
+        self,
+        floorplan: FloorPlan,
+        n_particles: int = 1000,
+        sigma: float = 0.15,
+        rng: np.random.Generator | None = None,
+        resample: Literal["always", "ess"] = "always",
+        ess_threshold: float = 0.5,
+    ) -> None:
         if n_particles < 1:
             raise ValueError(f"n_particles must be >= 1, got {n_particles}")
         if not sigma > 0:
@@ -79,15 +91,26 @@ class ParticleFilter:
         self.n_collapses = 0
         rng = rng if rng is not None else np.random.default_rng()
         self.positions: FloatArray = floorplan.sample_free(self.n_particles, rng)
-        self.log_weights: FloatArray = np.full(self.n_particles, -math.log(self.n_particles))
+        self._store_uniform()
         self._rects = floorplan.free_rect_index(self.positions)  # free rectangle per particle
 
     # ---------------------------------------------------------------- state
 
     @property
+    def log_weights(self) -> FloatArray:
+        """(N,) normalised log-weights (read-only view; use ``set_particles`` to change)."""
+        return self._log_weights
+
+    @property
     def weights(self) -> FloatArray:
-        """(N,) normalised weights."""
-        return np.exp(self.log_weights)
+        """(N,) normalised weights (read-only view)."""
+        return self._weights
+
+    def _store(self, log_w: FloatArray, w: FloatArray | None = None) -> None:
+        self._log_weights = log_w
+        self._weights = np.exp(log_w) if w is None else w
+        self._log_weights.flags.writeable = False
+        self._weights.flags.writeable = False
 
     def set_particles(self, positions: FloatArray, weights: FloatArray | None = None) -> None:
         """Replace the particle set (tests, custom priors: paper II, input 4)."""
@@ -96,16 +119,21 @@ class ParticleFilter:
             raise ValueError(f"positions must be (N, 2) with N >= 1, got shape {pos.shape}")
         if not np.all(self.floorplan.is_valid(pos)):
             bad = np.flatnonzero(~self.floorplan.is_valid(pos))
-            raise ValueError(f"positions {bad[:5].tolist()} are not in free space (in a wall or "
-                             "outside every room)")
+            raise ValueError(
+                f"positions {bad[:5].tolist()} are not in free space (in a wall or "
+                "outside every room)"
+            )
         if weights is None:
             w = np.full(len(pos), 1.0 / len(pos))
         else:
             w = np.array(weights, dtype=np.float64)
-            if w.shape != (len(pos),) or not np.all(np.isfinite(w)) or np.any(w < 0) \
-                    or not w.sum() > 0:
-                raise ValueError(f"weights must be ({len(pos)},) finite, >= 0, with a positive "
-                                 "sum")
+            if (
+                w.shape != (len(pos),)
+                or not np.all(np.isfinite(w))
+                or np.any(w < 0)
+                or not w.sum() > 0
+            ):
+                raise ValueError(f"weights must be ({len(pos)},) finite, >= 0, with a positive sum")
         self.positions = pos
         self.n_particles = len(pos)
         self._rects = self.floorplan.free_rect_index(pos)
@@ -113,40 +141,47 @@ class ParticleFilter:
             self._set_log_weights(np.log(w))
 
     def _set_log_weights(self, log_w: FloatArray) -> None:
-        top = log_w.max()
-        shifted = log_w - top
-        self.log_weights = shifted - math.log(np.exp(shifted).sum())
+        shifted = log_w - log_w.max()
+        w = np.exp(shifted)
+        total = w.sum()
+        w /= total
+        self._store(shifted - math.log(total), w)
+
+    def _store_uniform(self) -> None:
+        n = self.n_particles
+        self._store(np.full(n, -math.log(n)), np.full(n, 1.0 / n))
 
     # ---------------------------------------------------------------- the filter
 
     def predict(self, rng: np.random.Generator) -> None:
         """Random walk with σ per axis; moves that cross a wall are rejected (particle stays)."""
-        proposals = self.positions + self.sigma * rng.standard_normal(self.positions.shape)
+        proposals = rng.standard_normal(self.positions.shape)
+        proposals *= self.sigma
+        proposals += self.positions
         rects = self.floorplan.free_rect_index(proposals)
-        ok = self.floorplan.inner_free(self.positions, proposals, rects >= 0,
-                                       same_rect=rects == self._rects)
+        ok = self.floorplan.inner_free(
+            self.positions, proposals, rects >= 0, same_rect=rects == self._rects
+        )
         np.copyto(self.positions, proposals, where=ok[:, None])
         np.copyto(self._rects, rects, where=ok)
 
-    def _log_likelihood(self, positions: FloatArray, robot_xy: FloatArray,
-                        readings: NDArray[np.bool_], sensor: RFIDSensor) -> FloatArray:
+    def _log_likelihood(
+        self,
+        positions: FloatArray,
+        robot_xy: FloatArray,
+        readings: NDArray[np.bool_],
+        sensor: RFIDSensor,
+    ) -> FloatArray:
         """(N,) summed log-likelihood of every robot's reading; sensors touch only their range."""
-        total = np.zeros(len(positions))
-        for i, (idx, dist) in enumerate(sensor.in_range_many(robot_xy, positions)):
-            values, rest = sensor.log_likelihood_at(dist, bool(readings[i]), robot_xy[i],
-                                                    positions[idx])
-            if rest == -math.inf:
-                inner = total[idx] + values
-                total.fill(-math.inf)
-                total[idx] = inner
-            else:
-                if rest != 0.0:
-                    total += rest
-                total[idx] += values - rest
-        return total
+        return sensor.log_likelihood_many(robot_xy, readings, positions)
 
-    def update(self, robot_xy: FloatArray, readings: NDArray[np.bool_] | list[bool],
-               sensor: RFIDSensor, rng: np.random.Generator | None = None) -> None:
+    def update(
+        self,
+        robot_xy: FloatArray,
+        readings: NDArray[np.bool_] | list[bool],
+        sensor: RFIDSensor,
+        rng: np.random.Generator | None = None,
+    ) -> None:
         """Bayes' rule with every robot's reading: robot_xy (m, 2) [m], readings (m,) bool."""
         xy = np.asarray(robot_xy, dtype=np.float64).reshape(-1, 2)
         z = np.asarray(readings, dtype=bool).reshape(-1)
@@ -176,17 +211,24 @@ class ParticleFilter:
 
     def resample(self, rng: np.random.Generator) -> bool:
         """Systematic resampling; returns True if it resampled (mode ``ess`` may not)."""
-        if self.resample_mode == "ess" and \
-                self.effective_sample_size() >= self.ess_threshold * self.n_particles:
+        if (
+            self.resample_mode == "ess"
+            and self.effective_sample_size() >= self.ess_threshold * self.n_particles
+        ):
             return False
         idx = systematic_resample(self.weights, rng)
         self.positions = np.take(self.positions, idx, axis=0)
         self._rects = np.take(self._rects, idx)
-        self.log_weights = np.full(self.n_particles, -math.log(self.n_particles))
+        self._store_uniform()
         return True
 
-    def step(self, robot_xy: FloatArray, readings: NDArray[np.bool_], sensor: RFIDSensor,
-             rng: np.random.Generator) -> None:
+    def step(
+        self,
+        robot_xy: FloatArray,
+        readings: NDArray[np.bool_],
+        sensor: RFIDSensor,
+        rng: np.random.Generator,
+    ) -> None:
         """One PF iteration: predict → update (all robots) → resample."""
         self.predict(rng)
         self.update(robot_xy, readings, sensor, rng)
@@ -220,8 +262,8 @@ class ParticleFilter:
         measures what the team has learned so far; it is the reward's entropy term.
         """
         fp = self.floorplan
-        n_cols = int(math.ceil((fp.bounds.x1 - fp.bounds.x0) / cell))
-        n_rows = int(math.ceil((fp.bounds.y1 - fp.bounds.y0) / cell))
+        n_cols = math.ceil((fp.bounds.x1 - fp.bounds.x0) / cell)
+        n_rows = math.ceil((fp.bounds.y1 - fp.bounds.y0) / cell)
         rel = (self.positions - fp.origin) * (1.0 / cell)
         c = np.minimum(rel[:, 0].astype(np.intp), n_cols - 1)  # particles are inside the bounds
         r = np.minimum(rel[:, 1].astype(np.intp), n_rows - 1)

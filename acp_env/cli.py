@@ -68,8 +68,10 @@ def _run_and_record(scenario: str, method: str, seed: int, overrides: dict[str, 
 def _print_metrics(metrics: dict[str, Any]) -> None:
     width = max(len(k) for k in metrics)
     for key, value in metrics.items():
-        if isinstance(value, float):
-            text = "—" if math.isnan(value) else f"{value:.4g}"
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            text = "—"
+        elif isinstance(value, float):
+            text = f"{value:.4g}"
         else:
             text = str(value)
         print(f"  {key:<{width}}  {text}")
@@ -211,7 +213,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --resume, also rerun the episodes recorded as errors")
     p.add_argument("--traces", action="store_true",
                    help="save per-step traces to DIR/traces/ (as traces: true does)")
-    p.add_argument("--no-plots", action="store_true", help="skip the summary and the plots")
+    p.add_argument("--no-plots", action="store_true",
+                   help="skip the summary, the snapshot and the plots (`acp plot DIR` draws "
+                        "the summary and the plots later)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_eval)
 

@@ -48,7 +48,7 @@ __all__ = [
 
 
 class ScenarioError(ValueError):
-    """A scenario (or override) is invalid; the message names each bad field and what is expected."""
+    """A scenario (or override) is invalid; the message names each bad field and what it expects."""
 
 
 class _Frozen(BaseModel):
@@ -72,8 +72,10 @@ class RoomConfig(_Frozen):
     def _extent(self) -> RoomConfig:
         for axis, (lo, hi) in (("x", self.x), ("y", self.y)):
             if not hi - lo >= 0.5:
-                raise ValueError(f"room '{self.name}': {axis} must be [low, high] with high - low "
-                                 f">= 0.5 m, got {list((lo, hi))}")
+                raise ValueError(
+                    f"room '{self.name}': {axis} must be [low, high] with high - low "
+                    f">= 0.5 m, got {list((lo, hi))}"
+                )
         return self
 
 
@@ -128,7 +130,7 @@ class TargetConfig(_Frozen):
 
 
 class SensorConfig(_Frozen):
-    """RFID reader: P(z=True | d) = fp + (1 - fp - fn) * 0.5 * erfc((d - r50) / (sqrt(2) spread))."""
+    """RFID reader: P(z=True | d) = fp + (1 - fp - fn) · ½ erfc((d - r50) / (√2 spread))."""
 
     r50: float = Field(default=0.64, gt=0.0, le=20.0)  # range of 50 % detection [m]
     spread: float = Field(default=0.197, gt=0.0, le=10.0)  # erfc width [m]
@@ -169,13 +171,17 @@ class EpisodeConfig(_Frozen):
     dt: float = Field(default=0.2, gt=0.0, le=5.0)  # env step = PF period [s]
     physics_substeps: int = Field(default=4, ge=1, le=100)
     max_time: float = Field(default=600.0, gt=0.0, le=1e6)  # truncation [s]
-    clear_threshold: float = Field(default=0.01, gt=0.0, lt=1.0)  # belief mass left in access. region
+    clear_threshold: float = Field(
+        default=0.01, gt=0.0, lt=1.0
+    )  # belief mass left in access. region
 
 
 class RewardConfig(_Frozen):
     """Team reward = sum of weighted terms, each per env step."""
 
-    entropy: float = Field(default=1.0, ge=-1e6, le=1e6)  # x decrease of spatial belief entropy [nats]
+    entropy: float = Field(
+        default=1.0, ge=-1e6, le=1e6
+    )  # x decrease of spatial belief entropy [nats]
     accessible_mass: float = Field(default=10.0, ge=-1e6, le=1e6)  # x decrease of mass in reach
     detection: float = Field(default=10.0, ge=-1e6, le=1e6)  # per true detection
     collision: float = Field(default=1.0, ge=-1e6, le=1e6)  # subtracted per contact event
@@ -210,14 +216,17 @@ class ScenarioConfig(_Frozen):
             )
         for name in self.target.start_rooms:
             if name not in rooms:
-                raise ValueError(f"target.start_rooms: unknown room '{name}', rooms are "
-                                 f"{sorted(rooms)}")
+                raise ValueError(
+                    f"target.start_rooms: unknown room '{name}', rooms are {sorted(rooms)}"
+                )
         r = self.robots.radius
         accessible = [room for room in self.map.rooms if room.accessible]
         starts = self.robots.starts[: self.robots.count]
         for k, (x, y) in enumerate(starts):
-            if not any(rm.x[0] + r <= x <= rm.x[1] - r and rm.y[0] + r <= y <= rm.y[1] - r
-                       for rm in accessible):
+            if not any(
+                rm.x[0] + r <= x <= rm.x[1] - r and rm.y[0] + r <= y <= rm.y[1] - r
+                for rm in accessible
+            ):
                 raise ValueError(
                     f"robots.starts[{k}] = {[x, y]} is not inside an accessible room with "
                     f"{r} m (the robot radius) clear of its walls; accessible rooms: "
@@ -225,8 +234,10 @@ class ScenarioConfig(_Frozen):
                 )
             for j in range(k):
                 if math.dist((x, y), starts[j]) < 2 * r:
-                    raise ValueError(f"robots.starts[{k}] overlaps robots.starts[{j}] "
-                                     f"(centres closer than 2 x radius = {2 * r} m)")
+                    raise ValueError(
+                        f"robots.starts[{k}] overlaps robots.starts[{j}] "
+                        f"(centres closer than 2 x radius = {2 * r} m)"
+                    )
         return self
 
 
@@ -254,8 +265,9 @@ def _set_dotted(data: dict[str, Any], path: str, value: Any) -> None:
         where = ".".join(keys[:depth]) or "<root>"
         if isinstance(node, list):
             if not key.isdigit() or int(key) >= len(node):
-                raise ScenarioError(f"override '{path}': '{key}' is not an index of {where} "
-                                    f"(a list of {len(node)})")
+                raise ScenarioError(
+                    f"override '{path}': '{key}' is not an index of {where} (a list of {len(node)})"
+                )
             if last:
                 node[int(key)] = value
             else:
@@ -283,8 +295,10 @@ def _block_keys(model: type[BaseModel], loc: tuple[int | str, ...]) -> list[str]
     for key in loc:
         if isinstance(key, int):
             continue  # a list item: the list's item type was unwrapped below
-        if not (isinstance(node, type) and issubclass(node, BaseModel)) or \
-                key not in node.model_fields:
+        if (
+            not (isinstance(node, type) and issubclass(node, BaseModel))
+            or key not in node.model_fields
+        ):
             return None
         node = node.model_fields[key].annotation
         while get_origin(node) in (list, tuple):
@@ -294,8 +308,9 @@ def _block_keys(model: type[BaseModel], loc: tuple[int | str, ...]) -> list[str]
     return None
 
 
-def format_validation_error(err: ValidationError, label: str,
-                            model: type[BaseModel] | None = None) -> str:
+def format_validation_error(
+    err: ValidationError, label: str, model: type[BaseModel] | None = None
+) -> str:
     """One line per error, ``path: what is wrong (got value)``.
 
     With ``model`` (the validated class), an unknown key also lists the keys its block accepts.
@@ -305,8 +320,9 @@ def format_validation_error(err: ValidationError, label: str,
         loc = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in e["loc"]).lstrip(".")
         msg = e["msg"].removeprefix("Value error, ")
         got = "" if e["type"] in {"value_error", "missing"} else f" (got {e.get('input')!r})"
-        keys = _block_keys(model, e["loc"][:-1]) if model and e["type"] == "extra_forbidden" \
-            else None
+        keys = (
+            _block_keys(model, e["loc"][:-1]) if model and e["type"] == "extra_forbidden" else None
+        )
         if keys is not None:
             msg, got = "unknown key", f"{got}; expected one of: {', '.join(keys)}"
         lines.append(f"  {loc or '<root>'}: {msg}{got}")
@@ -334,8 +350,10 @@ def load_scenario(
         if path.suffix not in {".yaml", ".yml"}:
             path = config_dir() / "scenarios" / f"{scenario}.yaml"
             if not path.is_file():
-                raise ScenarioError(f"unknown scenario '{scenario}': shipped scenarios are "
-                                    f"{list_scenarios()}, or give a path to a .yaml file")
+                raise ScenarioError(
+                    f"unknown scenario '{scenario}': shipped scenarios are "
+                    f"{list_scenarios()}, or give a path to a .yaml file"
+                )
         elif not path.is_file():
             raise ScenarioError(f"scenario file not found: {path}")
         try:
@@ -343,8 +361,9 @@ def load_scenario(
         except yaml.YAMLError as exc:
             raise ScenarioError(f"scenario file {path} is not valid YAML: {exc}") from None
         if not isinstance(data, Mapping):
-            raise ScenarioError(f"scenario file {path} must hold a mapping of blocks, "
-                                f"got {type(data).__name__}")
+            raise ScenarioError(
+                f"scenario file {path} must hold a mapping of blocks, got {type(data).__name__}"
+            )
         label = f"scenario '{data.get('name', path.stem)}'"
     raw = apply_overrides(data, overrides)
     try:

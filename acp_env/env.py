@@ -17,7 +17,6 @@ Version history: v0 — first release.
 from __future__ import annotations
 
 import functools
-import math
 import time
 from collections.abc import Mapping
 from typing import Any
@@ -79,7 +78,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     **Infos** per robot: ``reading``, ``detected`` (a true detection by this robot),
     ``collisions_robot_robot``, ``collisions_robot_wall`` (events this step), ``entropy`` [nats],
     ``accessible_mass``, ``pf_collapse`` (None, ``"reinit"`` or ``"skip"``); at the last step also
-    ``episode``: the episode's metrics (see DESIGN.md, "Metrics").
+    ``episode``: the episode's metrics (see DESIGN.md, "Metrics"; ``None`` for a time that did
+    not happen).
 
     **Seeding.** ``reset(seed=s)`` reproduces the episode bit for bit, also in another process.
     ``reset()`` without a seed continues the env's own generator.
@@ -97,9 +97,9 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     }
 
     def __init__(self, config: ScenarioConfig, render_mode: str | None = None) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
-                             f"None, got {render_mode!r}")
+        modes = list(self.metadata["render_modes"])  # type: ignore[call-overload]
+        if render_mode is not None and render_mode not in modes:
+            raise ValueError(f"render_mode must be one of {modes} or None, got {render_mode!r}")
         self.config = config
         self.render_mode = render_mode
         self.floorplan = _floorplan(config)
@@ -108,18 +108,22 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self.possible_agents = [f"robot_{i}" for i in range(self.n_robots)]
         self.agents: list[AgentID] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
-        self._obs_builder = ObservationBuilder(self.floorplan, config.observation.cell,
-                                               self.n_robots, config.robots.max_speed)
+        self._obs_builder = ObservationBuilder(
+            self.floorplan, config.observation.cell, self.n_robots, config.robots.max_speed
+        )
         self.observation_spaces = {a: self._obs_builder.space for a in self.possible_agents}
-        self.action_spaces = {a: spaces.Box(-1.0, 1.0, (2,), np.float32)
-                              for a in self.possible_agents}
+        self.action_spaces = {
+            a: spaces.Box(-1.0, 1.0, (2,), np.float32) for a in self.possible_agents
+        }
         self.state_space = self._obs_builder.state_space
         self.dt = config.episode.dt  # [s]
         self.max_time = config.episode.max_time  # [s]
         self._rng = np.random.default_rng()
         self.annotations: dict[str, Any] = {}
         self._renderer: Any = None
+        self._global_state: NDArray[np.float32] | None = None
         self._reset_state(self._rng)
+        self._observe()  # state() is defined before the first reset
 
     # ------------------------------------------------------------------ PettingZoo API
 
@@ -129,23 +133,35 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     def action_space(self, agent: AgentID) -> spaces.Space:
         return self.action_spaces[agent]
 
-    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None,
-              ) -> tuple[dict[AgentID, ObsType], dict[AgentID, dict[str, Any]]]:
+    def reset(
+        self,
+        seed: int | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[dict[AgentID, ObsType], dict[AgentID, dict[str, Any]]]:
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         self._reset_state(self._rng)
         self.agents = list(self.possible_agents)
         obs = self._observe()
-        infos = {a: self._agent_info(i, np.zeros(self.n_robots, np.int64),
-                                     np.zeros(self.n_robots, np.int64))
-                 for i, a in enumerate(self.agents)}
+        infos = {
+            a: self._agent_info(
+                i, np.zeros(self.n_robots, np.int64), np.zeros(self.n_robots, np.int64)
+            )
+            for i, a in enumerate(self.agents)
+        }
         if self.render_mode == "human":
             self.render()
         return obs, infos
 
-    def step(self, actions: Mapping[AgentID, Any]) -> tuple[
-            dict[AgentID, ObsType], dict[AgentID, float], dict[AgentID, bool],
-            dict[AgentID, bool], dict[AgentID, dict[str, Any]]]:
+    def step(
+        self, actions: Mapping[AgentID, Any]
+    ) -> tuple[
+        dict[AgentID, ObsType],
+        dict[AgentID, float],
+        dict[AgentID, bool],
+        dict[AgentID, bool],
+        dict[AgentID, dict[str, Any]],
+    ]:
         if not self.agents:
             raise RuntimeError("step() called on a finished episode: call reset() first")
         velocities = self._velocities(actions)
@@ -180,14 +196,20 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
 
     def state(self) -> NDArray[np.float32]:
         """Global state for centralised critics: (3·H·W + 5·m + 1,) float32."""
+        if self._global_state is None:
+            self._global_state = self._obs_builder.global_state(
+                self._shared_raster, self._state_vectors
+            )
         return self._global_state
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
             import gymnasium
 
-            gymnasium.logger.warn("render() called without a render_mode; pass render_mode="
-                                  "'rgb_array' or 'human' when making the env")
+            gymnasium.logger.warn(
+                "render() called without a render_mode; pass render_mode="
+                "'rgb_array' or 'human' when making the env"
+            )
             return None
         if self._renderer is None:
             from acp_env.render import Renderer  # pygame only when drawing
@@ -233,8 +255,9 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         """
         unknown = set(annotations) - {"particle_owners", "paths", "trees"}
         if unknown:
-            raise ValueError(f"annotate: unknown keys {sorted(unknown)}; expected "
-                             "particle_owners, paths, trees")
+            raise ValueError(
+                f"annotate: unknown keys {sorted(unknown)}; expected particle_owners, paths, trees"
+            )
         self.annotations.update(annotations)
 
     # ------------------------------------------------------------------ internals
@@ -243,8 +266,14 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         cfg = self.config
         self.world = World(self.floorplan, cfg.robots, cfg.episode.dt, cfg.episode.physics_substeps)
         self.target = Target(self.floorplan, cfg.target, rng)
-        self.belief = ParticleFilter(self.floorplan, cfg.filter.n_particles, cfg.filter.sigma,
-                                     rng, cfg.filter.resample, cfg.filter.ess_threshold)
+        self.belief = ParticleFilter(
+            self.floorplan,
+            cfg.filter.n_particles,
+            cfg.filter.sigma,
+            rng,
+            cfg.filter.resample,
+            cfg.filter.ess_threshold,
+        )
         self.sim_time = 0.0  # [s]
         self.steps = 0
         self._readings = np.zeros(self.n_robots, dtype=bool)
@@ -260,33 +289,43 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
 
     def _velocities(self, actions: Mapping[AgentID, Any]) -> NDArray[np.float64]:
         if not isinstance(actions, Mapping):
-            raise ValueError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
+            raise ValueError(
+                f"actions must be a dict agent -> action, got {type(actions).__name__}"
+            )
         unknown = [a for a in actions if a not in self._index]
         if unknown:
             raise ValueError(f"unknown agent(s) {unknown}; agents are {self.possible_agents}")
         finished = [a for a in actions if a not in self.agents]
         if finished:
-            raise ValueError(f"action for agent(s) {finished} that are not live; live agents "
-                             f"are {self.agents}")
+            raise ValueError(
+                f"action for agent(s) {finished} that are not live; live agents are {self.agents}"
+            )
         missing = [a for a in self.agents if a not in actions]
         if missing:
-            raise ValueError(f"no action for live agent(s) {missing}: every live agent acts "
-                             "each step")
+            raise ValueError(
+                f"no action for live agent(s) {missing}: every live agent acts each step"
+            )
         v = np.zeros((self.n_robots, 2))
         for agent, action in actions.items():
             try:
                 a = np.asarray(action, dtype=np.float64)
             except (TypeError, ValueError):
-                raise ValueError(f"action of {agent} must be two numbers (vx, vy as fractions of "
-                                 f"max_speed), got {action!r}") from None
+                raise ValueError(
+                    f"action of {agent} must be two numbers (vx, vy as fractions of "
+                    f"max_speed), got {action!r}"
+                ) from None
             if a.shape != (2,):
-                raise ValueError(f"action of {agent} must have shape (2,) (vx, vy as fractions "
-                                 f"of max_speed), got shape {a.shape}")
+                raise ValueError(
+                    f"action of {agent} must have shape (2,) (vx, vy as fractions "
+                    f"of max_speed), got shape {a.shape}"
+                )
             v[self._index[agent]] = a
         if not np.isfinite(v).all():
             bad = [a for a in actions if not np.isfinite(v[self._index[a]]).all()]
-            raise ValueError(f"action of {bad[0]} is not finite: "
-                             f"{v[self._index[bad[0]]].tolist()}; expected two numbers in [-1, 1]")
+            raise ValueError(
+                f"action of {bad[0]} is not finite: "
+                f"{v[self._index[bad[0]]].tolist()}; expected two numbers in [-1, 1]"
+            )
         np.clip(v, -1.0, 1.0, out=v)
         speed = np.hypot(v[:, 0], v[:, 1])
         v[speed > 1.0] /= speed[speed > 1.0, None]
@@ -303,11 +342,13 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         w = self.config.reward
         mass = self.belief.accessible_mass()
         entropy = self.belief.spatial_entropy(w.entropy_cell)
-        reward = (w.entropy * (self._entropy - entropy)
-                  + w.accessible_mass * (self._accessible_mass - mass)
-                  + w.detection * float(self._detections.sum())
-                  - w.collision * float(rr.sum() // 2 + rw.sum())
-                  - w.time * self.dt)
+        reward = (
+            w.entropy * (self._entropy - entropy)
+            + w.accessible_mass * (self._accessible_mass - mass)
+            + w.detection * float(self._detections.sum())
+            - w.collision * float(rr.sum() // 2 + rw.sum())
+            - w.time * self.dt
+        )
         self._entropy, self._accessible_mass = entropy, mass
         return float(reward)
 
@@ -327,12 +368,22 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
 
     def _track(self) -> None:
         if self._first_detection is not None:
-            self._tracking_errors.append(float(np.hypot(*(self.belief.mean() - self.target.position))))
+            self._tracking_errors.append(
+                float(np.hypot(*(self.belief.mean() - self.target.position)))
+            )
 
     def _observe(self) -> dict[AgentID, ObsType]:
-        obs, self._global_state = self._obs_builder.build(
-            self.world.positions, self.world.velocities, self.world.headings, self._readings,
-            min(self.sim_time / self.max_time, 1.0), self.belief.positions, self.belief.weights)
+        obs, self._shared_raster = self._obs_builder.build(
+            self.world.positions,
+            self.world.velocities,
+            self.world.headings,
+            self._readings,
+            min(self.sim_time / self.max_time, 1.0),
+            self.belief.positions,
+            self.belief.weights,
+        )
+        self._state_vectors = np.stack([o["state"] for o in obs])
+        self._global_state = None  # built on demand by state()
         return {a: obs[self._index[a]] for a in self.agents}
 
     def _agent_info(self, i: int, rr: NDArray[np.int64], rw: NDArray[np.int64]) -> dict[str, Any]:
@@ -347,20 +398,23 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         }
 
     def episode_metrics(self) -> dict[str, Any]:
-        """Metrics of the episode so far (DESIGN.md "Metrics"; policy metrics are added later)."""
-        nan = math.nan
+        """Metrics of the episode so far (DESIGN.md "Metrics"; policy metrics are added later).
+
+        Times that did not happen (no completion, no detection) are ``None``, not NaN, so infos
+        compare equal between identical episodes (PettingZoo's seed tests) and serialise to JSON.
+        """
         return {
-            "completion_time_s": self._completion if self._completion is not None else nan,
-            "first_detection_time_s": (self._first_detection if self._first_detection is not None
-                                       else nan),
+            "completion_time_s": self._completion,
+            "first_detection_time_s": self._first_detection,
             "collisions_robot_robot": int(self._collisions[0]),
             "collisions_robot_wall": int(self._collisions[1]),
             "steps": self.steps,
             "sim_time_s": self.sim_time,
             "final_entropy": self._entropy,
             "final_accessible_mass": self._accessible_mass,
-            "tracking_error_m": (float(np.mean(self._tracking_errors)) if self._tracking_errors
-                                 else nan),
+            "tracking_error_m": (
+                float(np.mean(self._tracking_errors)) if self._tracking_errors else None
+            ),
             "pf_collapses": self.belief.n_collapses,
         }
 

@@ -96,8 +96,9 @@ class FloorPlan:
         self.rooms = [Rect(r.x[0], r.x[1], r.y[0], r.y[1]) for r in config.rooms]
         self.room_accessible = np.array([r.accessible for r in config.rooms], dtype=bool)
         self._check_room_spacing()
-        self.doors = [self._make_door(k, d.rooms, d.at, d.width)
-                      for k, d in enumerate(config.doors)]
+        self.doors = [
+            self._make_door(k, d.rooms, d.at, d.width) for k, d in enumerate(config.doors)
+        ]
         self.room_doors: list[list[int]] = [[] for _ in self.rooms]
         for k, door in enumerate(self.doors):
             self.room_doors[door.a].append(k)
@@ -109,9 +110,11 @@ class FloorPlan:
         self.free_rects = self.rooms + [d.rect for d in self.doors]
         self._free_bounds = np.array([[r.x0, r.x1, r.y0, r.y1] for r in self.free_rects])
         self._free_accessible = np.concatenate(
-            [self.room_accessible, np.array([d.robot_passable for d in self.doors], dtype=bool)])
+            [self.room_accessible, np.array([d.robot_passable for d in self.doors], dtype=bool)]
+        )
         self._free_room = np.array(
-            list(range(len(self.rooms))) + [-1] * len(self.doors), dtype=np.int64)
+            list(range(len(self.rooms))) + [-1] * len(self.doors), dtype=np.int64
+        )
 
         xs = [w.x0 for w in self.walls] + [r.x0 - t for r in self.rooms]
         xe = [w.x1 for w in self.walls] + [r.x1 + t for r in self.rooms]
@@ -120,8 +123,10 @@ class FloorPlan:
         self.bounds = Rect(min(xs), max(xe), min(ys), max(ye))  # everything drawn [m]
         cs = self.cell_size
         self.origin = np.array([self.bounds.x0, self.bounds.y0])  # lower-left corner [m]
-        self.shape = (math.ceil((self.bounds.y1 - self.bounds.y0) / cs),
-                      math.ceil((self.bounds.x1 - self.bounds.x0) / cs))  # (rows, cols)
+        self.shape = (
+            math.ceil((self.bounds.y1 - self.bounds.y0) / cs),
+            math.ceil((self.bounds.x1 - self.bounds.x0) / cs),
+        )  # (rows, cols)
         self._build_rasters()
 
     # ------------------------------------------------------------------ construction
@@ -137,7 +142,8 @@ class FloorPlan:
                     raise ScenarioError(
                         f"map.rooms: rooms '{self.room_names[j]}' and '{self.room_names[i]}' are "
                         f"closer than the wall thickness {t} m (they must not overlap and need "
-                        f"room for a wall between them)")
+                        f"room for a wall between them)"
+                    )
 
     def _make_door(self, k: int, names: tuple[str, str], at: float, width: float) -> Door:
         ia, ib = self.room_names.index(names[0]), self.room_names.index(names[1])
@@ -157,11 +163,15 @@ class FloorPlan:
         else:
             raise ScenarioError(f"{where}: the rooms are not side by side")
         if not t - 1e-9 <= gap <= 2 * t + 1e-9:
-            raise ScenarioError(f"{where}: the rooms are {gap:.3g} m apart; a door needs the gap "
-                                f"between them to be one to two wall thicknesses ({t}-{2 * t} m)")
+            raise ScenarioError(
+                f"{where}: the rooms are {gap:.3g} m apart; a door needs the gap "
+                f"between them to be one to two wall thicknesses ({t}-{2 * t} m)"
+            )
         if at - half < lo - 1e-9 or at + half > hi + 1e-9:
-            raise ScenarioError(f"{where}: opening {axis}=[{at - half:.3g}, {at + half:.3g}] must "
-                                f"lie within the shared wall {axis}=[{lo:.3g}, {hi:.3g}]")
+            raise ScenarioError(
+                f"{where}: opening {axis}=[{at - half:.3g}, {at + half:.3g}] must "
+                f"lie within the shared wall {axis}=[{lo:.3g}, {hi:.3g}]"
+            )
         passable = bool(self.room_accessible[ia] and self.room_accessible[ib])
         return Door(ia, ib, rect, vertical, passable)
 
@@ -194,16 +204,18 @@ class FloorPlan:
         # up to two free rectangles overlapping each cell with positive area, -1 for none
         ids = np.full((2, rows, cols), -1, dtype=np.int16)
         for k, r in enumerate(self.free_rects):
-            c0 = max(int(math.floor((r.x0 - self.origin[0]) / cs + 1e-9)), 0)
-            c1 = min(int(math.ceil((r.x1 - self.origin[0]) / cs - 1e-9)) - 1, cols - 1)
-            r0 = max(int(math.floor((r.y0 - self.origin[1]) / cs + 1e-9)), 0)
-            r1 = min(int(math.ceil((r.y1 - self.origin[1]) / cs - 1e-9)) - 1, rows - 1)
-            block = ids[:, r0:r1 + 1, c0:c1 + 1]
+            c0 = max(math.floor((r.x0 - self.origin[0]) / cs + 1e-9), 0)
+            c1 = min(math.ceil((r.x1 - self.origin[0]) / cs - 1e-9) - 1, cols - 1)
+            r0 = max(math.floor((r.y0 - self.origin[1]) / cs + 1e-9), 0)
+            r1 = min(math.ceil((r.y1 - self.origin[1]) / cs - 1e-9) - 1, rows - 1)
+            block = ids[:, r0 : r1 + 1, c0 : c1 + 1]
             first_free = block[0] < 0
             second_free = ~first_free & (block[1] < 0)
             if np.any(~first_free & ~second_free):
-                raise ScenarioError("map: more than two free regions meet in one raster cell; "
-                                    "use a smaller map.cell_size")
+                raise ScenarioError(
+                    "map: more than two free regions meet in one raster cell; "
+                    "use a smaller map.cell_size"
+                )
             block[1][second_free] = k
             block[0][first_free] = k
         assert n_free < np.iinfo(np.int16).max
@@ -211,24 +223,25 @@ class FloorPlan:
         # fast path: k where the cell lies wholly inside free rectangle k, -1 where it touches no
         # free rectangle (wall), -2 where a rectangle edge cuts it (tested exactly per point)
         interior = np.zeros((rows, cols), dtype=bool)
-        for k, r in enumerate(self.free_rects):
-            c0 = int(math.ceil((r.x0 - self.origin[0]) / cs - 1e-9))
-            c1 = int(math.floor((r.x1 - self.origin[0]) / cs + 1e-9))  # exclusive
-            r0 = int(math.ceil((r.y0 - self.origin[1]) / cs - 1e-9))
-            r1 = int(math.floor((r.y1 - self.origin[1]) / cs + 1e-9))
-            interior[max(r0, 0):max(r1, 0), max(c0, 0):max(c1, 0)] = True
+        for r in self.free_rects:
+            c0 = math.ceil((r.x0 - self.origin[0]) / cs - 1e-9)
+            c1 = math.floor((r.x1 - self.origin[0]) / cs + 1e-9)  # exclusive
+            r0 = math.ceil((r.y0 - self.origin[1]) / cs - 1e-9)
+            r1 = math.floor((r.y1 - self.origin[1]) / cs + 1e-9)
+            interior[max(r0, 0) : max(r1, 0), max(c0, 0) : max(c1, 0)] = True
         label = np.where(ids[0] < 0, -1, -2).astype(np.int16)
         for edge in (label[0], label[-1], label[:, 0], label[:, -1]):
             if np.any(edge != -1):
                 raise ScenarioError("map: the raster border must be wall")
         label[interior & (ids[1] < 0)] = ids[0][interior & (ids[1] < 0)]
-        self._cell_label = label.reshape(-1)
+        self._cell_label = label.reshape(-1).astype(np.intp)
         centres = self.cell_centers().reshape(-1, 2)
         self.valid = self.is_valid(centres).reshape(rows, cols)
         self.accessible = self.is_accessible(centres).reshape(rows, cols)
         self.clearance = (ndimage.distance_transform_edt(self.accessible) * cs).astype(np.float32)
-        self.accessible_area = float(sum(r.area for r, ok in
-                                         zip(self.free_rects, self._free_accessible) if ok))
+        self.accessible_area = float(
+            sum(r.area for r, ok in zip(self.free_rects, self._free_accessible, strict=True) if ok)
+        )
         self.valid_area = float(sum(r.area for r in self.free_rects))
 
     # ------------------------------------------------------------------ queries
@@ -260,7 +273,7 @@ class FloorPlan:
         np.minimum(np.maximum(u, 0, out=u), cols - 1, out=u)
         np.minimum(np.maximum(v, 0, out=v), rows - 1, out=v)
         flat = v * cols + u
-        label = np.take(self._cell_label, flat).astype(np.int64)
+        label = np.take(self._cell_label, flat)
         edge = np.flatnonzero(label == -2)  # cells cut by a rectangle edge: test exactly
         if len(edge):
             x, y, f = pts[edge, 0], pts[edge, 1], flat[edge]
@@ -295,8 +308,13 @@ class FloorPlan:
         r, c = self.world_to_cell(points)
         return self.clearance[r, c]
 
-    def segments_free(self, starts: FloatArray, ends: FloatArray, spacing: float | None = None,
-                      assume_valid_starts: bool = False) -> BoolArray:
+    def segments_free(
+        self,
+        starts: FloatArray,
+        ends: FloatArray,
+        spacing: float | None = None,
+        assume_valid_starts: bool = False,
+    ) -> BoolArray:
         """(N,) True where the segment start→end stays in free space (crosses no wall).
 
         Both ends are tested exactly; points in between every ``spacing`` (default half the wall
@@ -306,13 +324,21 @@ class FloorPlan:
         """
         starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
         ends = np.asarray(ends, dtype=np.float64).reshape(-1, 2)
-        ok = self.is_valid(ends) if assume_valid_starts else (self.is_valid(ends) &
-                                                               self.is_valid(starts))
+        ok = (
+            self.is_valid(ends)
+            if assume_valid_starts
+            else (self.is_valid(ends) & self.is_valid(starts))
+        )
         return self.inner_free(starts, ends, ok, spacing)
 
-    def inner_free(self, starts: FloatArray, ends: FloatArray, ok: BoolArray,
-                   spacing: float | None = None, same_rect: BoolArray | None = None,
-                   ) -> BoolArray:
+    def inner_free(
+        self,
+        starts: FloatArray,
+        ends: FloatArray,
+        ok: BoolArray,
+        spacing: float | None = None,
+        same_rect: BoolArray | None = None,
+    ) -> BoolArray:
         """``ok`` (N,) with the segments whose inner samples hit a wall set to False (in place).
 
         ``same_rect`` (N,) marks segments known to start and end in one free rectangle: they are
@@ -326,15 +352,19 @@ class FloorPlan:
             candidates &= ~same_rect
         long = np.flatnonzero(candidates)
         if len(long):
-            n_inner = int(math.ceil(math.sqrt(float(length2[long].max())) / step))
+            n_inner = math.ceil(math.sqrt(float(length2[long].max())) / step)
             fractions = np.arange(1, n_inner) / n_inner
             pts = starts[long, None, :] + fractions[None, :, None] * delta[long, None, :]
             inner = self.is_valid(pts.reshape(-1, 2)).reshape(len(long), -1)
             ok[long] = inner.all(axis=1)
         return ok
 
-    def sample_free(self, n: int, rng: np.random.Generator, accessible_only: bool = False,
-                    ) -> FloatArray:
+    def sample_free(
+        self,
+        n: int,
+        rng: np.random.Generator,
+        accessible_only: bool = False,
+    ) -> FloatArray:
         """(n, 2) points uniform over free space (or the accessible part) [m]."""
         sel = self._free_accessible if accessible_only else np.ones(len(self.free_rects), bool)
         idx = np.flatnonzero(sel)
@@ -343,5 +373,10 @@ class FloorPlan:
         pick = idx[rng.choice(len(idx), size=n, p=areas / areas.sum())]
         bb = self._free_bounds[pick]
         u = rng.random((n, 2))
-        return np.stack([bb[:, 0] + u[:, 0] * (bb[:, 1] - bb[:, 0]),
-                         bb[:, 2] + u[:, 1] * (bb[:, 3] - bb[:, 2])], axis=1)
+        return np.stack(
+            [
+                bb[:, 0] + u[:, 0] * (bb[:, 1] - bb[:, 0]),
+                bb[:, 2] + u[:, 1] * (bb[:, 3] - bb[:, 2]),
+            ],
+            axis=1,
+        )

@@ -48,10 +48,12 @@ class ObservationBuilder:
         self.half_extent = np.array([0.5 * (b.x1 - b.x0), 0.5 * (b.y1 - b.y0)])
         self.obstacles = self._obstacle_channel()
         h, w = self.shape
-        self.space = spaces.Dict({
-            "belief": spaces.Box(0.0, 1.0, (N_CHANNELS, h, w), np.float32),
-            "state": spaces.Box(-1.0, 1.0, (STATE_DIM,), np.float32),
-        })
+        self.space = spaces.Dict(
+            {
+                "belief": spaces.Box(0.0, 1.0, (N_CHANNELS, h, w), np.float32),
+                "state": spaces.Box(-1.0, 1.0, (STATE_DIM,), np.float32),
+            }
+        )
         self.state_space = spaces.Box(-1.0, 1.0, (3 * h * w + 5 * n_robots + 1,), np.float32)
 
     def _obstacle_channel(self) -> NDArray[np.float32]:
@@ -76,19 +78,29 @@ class ObservationBuilder:
         np.minimum(np.maximum(r, 0, out=r), h - 1, out=r)
         return r * w + c
 
-    def density(self, positions: NDArray[np.float64], weights: NDArray[np.float64],
-                ) -> NDArray[np.float32]:
+    def density(
+        self,
+        positions: NDArray[np.float64],
+        weights: NDArray[np.float64],
+    ) -> NDArray[np.float32]:
         """(H, W) belief mass per cell over the largest cell mass."""
         h, w = self.shape
-        mass = np.bincount(self.cells(positions), weights=weights, minlength=h * w)
+        mass = np.bincount(self.cells(positions), weights=weights, minlength=h * w).astype(
+            np.float64, copy=False
+        )
         top = mass.max()
         if top > 0:
             mass /= top
         return mass.reshape(h, w).astype(np.float32)
 
-    def state_vectors(self, positions: NDArray[np.float64], velocities: NDArray[np.float64],
-                      headings: NDArray[np.float64], readings: NDArray[np.bool_],
-                      time_frac: float) -> NDArray[np.float32]:
+    def state_vectors(
+        self,
+        positions: NDArray[np.float64],
+        velocities: NDArray[np.float64],
+        headings: NDArray[np.float64],
+        readings: NDArray[np.bool_],
+        time_frac: float,
+    ) -> NDArray[np.float32]:
         """(m, 8) state vectors."""
         m = len(positions)
         out = np.empty((m, STATE_DIM), dtype=np.float64)
@@ -101,11 +113,21 @@ class ObservationBuilder:
         np.minimum(np.maximum(out, -1.0, out=out), 1.0, out=out)
         return out.astype(np.float32)
 
-    def build(self, positions: NDArray[np.float64], velocities: NDArray[np.float64],
-              headings: NDArray[np.float64], readings: NDArray[np.bool_], time_frac: float,
-              particle_positions: NDArray[np.float64], particle_weights: NDArray[np.float64],
-              ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32]]:
-        """Every robot's observation and the global state vector."""
+    def build(
+        self,
+        positions: NDArray[np.float64],
+        velocities: NDArray[np.float64],
+        headings: NDArray[np.float64],
+        readings: NDArray[np.bool_],
+        time_frac: float,
+        particle_positions: NDArray[np.float64],
+        particle_weights: NDArray[np.float64],
+    ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32]]:
+        """Every robot's observation, and the (3, H, W) shared raster ``state()`` is built from.
+
+        The shared raster holds density, obstacles and all robots; pass it with the state
+        vectors (``obs[i]["state"]``) to :meth:`global_state` when a state is asked for.
+        """
         h, w = self.shape
         density = self.density(particle_positions, particle_weights)
         robot_cells = self.cells(positions)
@@ -120,8 +142,15 @@ class ObservationBuilder:
             raster[2, r, c] = 1.0 if counts[cell] > 1 else 0.0  # others sharing my cell stay
             raster[3, r, c] = 1.0
             obs.append({"belief": raster, "state": states[i]})
-        global_state = np.concatenate([
-            density.reshape(-1), self.obstacles.reshape(-1), robots.reshape(-1),
-            states[:, [0, 1, 4, 5, 6]].reshape(-1), states[:1, 7],
-        ]).astype(np.float32)
-        return obs, global_state
+        return obs, base[:3]
+
+    def global_state(
+        self,
+        shared: NDArray[np.float32],
+        states: NDArray[np.float32],
+    ) -> NDArray[np.float32]:
+        """(3·H·W + 5·m + 1,) state: the shared raster, then x, y, vx, vy, reading per robot,
+        then the time fraction."""
+        return np.concatenate(
+            [shared.reshape(-1), states[:, [0, 1, 4, 5, 6]].reshape(-1), states[:1, 7]]
+        ).astype(np.float32)

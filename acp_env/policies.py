@@ -51,15 +51,18 @@ def make_policy(name: str, env: Any, **kwargs: Any) -> Policy:
     """Build the policy registered as ``name`` for ``env`` with keyword options ``kwargs``."""
     eps = _entry_points()
     if name not in eps:
-        raise ValueError(f"unknown policy '{name}'; registered policies are {sorted(eps)} "
-                         f"(entry-point group '{ENTRY_POINT_GROUP}')")
+        raise ValueError(
+            f"unknown policy '{name}'; registered policies are {sorted(eps)} "
+            f"(entry-point group '{ENTRY_POINT_GROUP}')"
+        )
     factory = eps[name].load()
     try:
         policy = factory(env, **kwargs)
     except TypeError as exc:
-        raise ValueError(f"policy '{name}' does not accept options {sorted(kwargs)}: {exc}"
-                         ) from None
-    return policy  # type: ignore[no-any-return]
+        raise ValueError(
+            f"policy '{name}' does not accept options {sorted(kwargs)}: {exc}"
+        ) from None
+    return policy
 
 
 class RandomPolicy:
@@ -86,7 +89,9 @@ class RandomPolicy:
 
     def act(self, observations: dict[str, Any], infos: dict[str, dict[str, Any]]) -> Actions:
         if self._age % self.hold_steps == 0 or set(observations) - set(self._current):
-            self._current = {a: self._rng.uniform(-1.0, 1.0, 2).astype(np.float32)
-                             for a in self.env.possible_agents}
+            self._current = {
+                a: self._rng.uniform(-1.0, 1.0, 2).astype(np.float32)
+                for a in self.env.possible_agents
+            }
         self._age += 1
         return {a: self._current[a] for a in observations}

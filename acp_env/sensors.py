@@ -67,8 +67,9 @@ class RFIDSensor:
             out[near] = self.fp + (1.0 - self.fp - self.fn) * p
         return out
 
-    def in_range(self, robot_xy: FloatArray, points: FloatArray
-                 ) -> tuple[NDArray[np.intp], FloatArray]:
+    def in_range(
+        self, robot_xy: FloatArray, points: FloatArray
+    ) -> tuple[NDArray[np.intp], FloatArray]:
         """Indices of the points closer than ``max_range`` to ``robot_xy`` and their distances."""
         dx = points[:, 0] - robot_xy[0]
         dy = points[:, 1] - robot_xy[1]
@@ -78,8 +79,11 @@ class RFIDSensor:
         keep = d < r
         return box[keep], d[keep]
 
-    def in_range_many(self, robot_xy: FloatArray, points: FloatArray,
-                      ) -> list[tuple[NDArray[np.intp], FloatArray]]:
+    def in_range_many(
+        self,
+        robot_xy: FloatArray,
+        points: FloatArray,
+    ) -> list[tuple[NDArray[np.intp], FloatArray]]:
         """``in_range`` for each of ``robot_xy`` (m, 2), culling all robots in one pass."""
         r2 = self.max_range**2
         dx = points[None, :, 0] - robot_xy[:, 0, None]
@@ -92,8 +96,9 @@ class RFIDSensor:
             out.append((near, np.sqrt(np.take(d2[i], near))))
         return out
 
-    def log_likelihood_at(self, distances: FloatArray, reading: bool, robot_xy: FloatArray,
-                          points: FloatArray) -> tuple[FloatArray, float]:
+    def log_likelihood_at(
+        self, distances: FloatArray, reading: bool, robot_xy: FloatArray, points: FloatArray
+    ) -> tuple[FloatArray, float]:
         """Log-likelihood of ``reading`` for in-range hypotheses ``points`` at ``distances``.
 
         Returns ``(values, rest)``: ``values`` (n,) for these points and ``rest``, the value for
@@ -107,8 +112,12 @@ class RFIDSensor:
         with np.errstate(divide="ignore"):
             return np.log(values), (math.log(rest) if rest > 0 else -math.inf)
 
-    def log_likelihood(self, robot_xy: FloatArray, points: FloatArray, reading: bool,
-                       ) -> tuple[NDArray[np.intp], FloatArray, float]:
+    def log_likelihood(
+        self,
+        robot_xy: FloatArray,
+        points: FloatArray,
+        reading: bool,
+    ) -> tuple[NDArray[np.intp], FloatArray, float]:
         """Log-likelihood of ``reading`` for target hypotheses ``points``, culled to the range.
 
         Returns ``(indices, values, rest)``: the log-likelihood is ``values`` at ``indices`` and
@@ -119,16 +128,64 @@ class RFIDSensor:
         values, rest = self.log_likelihood_at(dist, reading, rxy, points[near])
         return near, values, rest
 
-    def sample(self, robot_xy: FloatArray, target_xy: FloatArray, rng: np.random.Generator
-               ) -> tuple[bool, bool]:
+    def log_likelihood_many(
+        self, robot_xy: FloatArray, readings: NDArray[np.bool_], points: FloatArray
+    ) -> FloatArray:
+        """(N,) summed log-likelihood of every robot's reading for target hypotheses ``points``.
+
+        robot_xy (m, 2) [m], readings (m,) bool, points (N, 2) [m]. All robots are culled in one
+        pass; only (robot, point) pairs within ``max_range`` are evaluated. A value is ``-inf``
+        where a reading is impossible (a positive reading out of range with ``fp = 0``).
+        """
+        n = len(points)
+        r2 = self.max_range**2
+        dx = points[None, :, 0] - robot_xy[:, 0, None]
+        dy = points[None, :, 1] - robot_xy[:, 1, None]
+        d2 = dx * dx
+        d2 += dy * dy
+        robot, point = np.nonzero(d2 < r2)
+        p_det = 0.5 * erfc((np.sqrt(d2[robot, point]) - self.r50) * self._scale)
+        if self.occlusion and len(point):
+            assert self.floorplan is not None
+            p_det = p_det * self.floorplan.segments_free(
+                robot_xy[robot], points[point], spacing=0.1
+            )
+        p_true = self.fp + (1.0 - self.fp - self.fn) * p_det
+        z = np.asarray(readings, dtype=bool)
+        positive = z[robot]
+        with np.errstate(divide="ignore"):
+            values = np.log(np.where(positive, p_true, 1.0 - p_true))
+        rest_per_robot = np.where(z, self.fp, 1.0 - self.fp)  # likelihood out of range
+        impossible = rest_per_robot <= 0.0
+        with np.errstate(divide="ignore"):
+            log_rest = np.log(rest_per_robot)
+        finite_rest = np.where(impossible, 0.0, log_rest)
+        total = np.bincount(point, weights=values - finite_rest[robot], minlength=n).astype(
+            np.float64, copy=False
+        )  # int64 when no pair is in range
+        total += finite_rest.sum()
+        for i in np.flatnonzero(impossible):  # out of this robot's range is ruled out
+            seen = np.zeros(n, dtype=bool)
+            seen[point[robot == i]] = True
+            total[~seen] = -math.inf
+        return total
+
+    def sample(
+        self, robot_xy: FloatArray, target_xy: FloatArray, rng: np.random.Generator
+    ) -> tuple[bool, bool]:
         """Draw one reading for the true target; returns ``(reading, true_detection)``.
 
         A true detection is a positive reading caused by the tag (not a false positive).
         """
-        rxy = np.asarray(robot_xy, dtype=np.float64).reshape(2)
-        txy = np.asarray(target_xy, dtype=np.float64).reshape(1, 2)
-        p = float(self.profile(np.array([math.dist(rxy, txy[0])]))[0])
-        if self.occlusion and p > 0 and not self._visible(rxy, txy)[0]:
+        rx, ry = float(robot_xy[0]), float(robot_xy[1])
+        tx, ty = float(target_xy[0]), float(target_xy[1])
+        d = math.hypot(tx - rx, ty - ry)
+        p = 0.5 * math.erfc((d - self.r50) * self._scale) if d < self.max_range else 0.0
+        if (
+            self.occlusion
+            and p > 0
+            and not self._visible(np.array([rx, ry]), np.array([[tx, ty]]))[0]
+        ):
             p = 0.0
         u = rng.random()
         p_tag = (1.0 - self.fp - self.fn) * p

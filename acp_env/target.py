@@ -29,8 +29,12 @@ def _shrink(r: Rect, margin: float) -> Rect:
 class Target:
     """State of the true target; privileged (evaluation and rendering only)."""
 
-    def __init__(self, floorplan: FloorPlan, config: TargetConfig, rng: np.random.Generator,
-                 ) -> None:
+    def __init__(
+        self,
+        floorplan: FloorPlan,
+        config: TargetConfig,
+        rng: np.random.Generator,
+    ) -> None:
         self.floorplan = floorplan
         self.config = config
         self.sigma = config.sigma  # [m] per step

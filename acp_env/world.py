@@ -46,8 +46,13 @@ def _box(body: pymunk.Body, r: Rect) -> pymunk.Poly:
 class World:
     """The pymunk space of one episode: walls, barriers and ``m`` robots."""
 
-    def __init__(self, floorplan: FloorPlan, robots: RobotsConfig, dt: float, substeps: int,
-                 ) -> None:
+    def __init__(
+        self,
+        floorplan: FloorPlan,
+        robots: RobotsConfig,
+        dt: float,
+        substeps: int,
+    ) -> None:
         self.n_robots = robots.count
         self.radius = robots.radius  # [m]
         self.max_speed = robots.max_speed  # [m/s]
@@ -57,11 +62,11 @@ class World:
         space.gravity = (0.0, 0.0)
         space.collision_slop = COLLISION_SLOP
         for rect in floorplan.walls + floorplan.barriers:
-            shape = _box(space.static_body, rect)
-            shape.collision_type = WALL
-            shape.friction = 0.0
-            shape.elasticity = 0.0
-            space.add(shape)
+            wall = _box(space.static_body, rect)
+            wall.collision_type = WALL
+            wall.friction = 0.0
+            wall.elasticity = 0.0
+            space.add(wall)
         self.bodies: list[pymunk.Body] = []
         self.controls: list[pymunk.Body] = []
         moment = pymunk.moment_for_circle(robots.mass, 0.0, robots.radius)
@@ -107,7 +112,7 @@ class World:
         """
         self.robot_robot_events[:] = 0
         self.robot_wall_events[:] = 0
-        for control, body, (vx, vy) in zip(self.controls, self.bodies, velocities):
+        for control, body, (vx, vy) in zip(self.controls, self.bodies, velocities, strict=True):
             control.velocity = (float(vx), float(vy))
             if vx * vx + vy * vy > 1e-6:
                 # turn the short way: the gear joint drives body.angle to control.angle

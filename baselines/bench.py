@@ -12,6 +12,7 @@ Records (``{"name", "value", "unit", "params"}``):
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from typing import Any
@@ -47,10 +48,18 @@ def bench_allocate(quick: bool) -> list[Record]:
         for m in range(2, 9):
             for variant in ("paper", "consistent"):
                 i = m // 2  # a middle robot runs both divisions on large sets
-                us = _median_us(lambda p=pos, ww=w, mm=m, ii=i, v=variant: allocate(
-                    p, ww, mm, ii, (-25.0, 0.0), (25.0, 0.0), v), 3 if quick else 15)
-                out.append({"name": "allocate_us", "value": us, "unit": "us",
-                            "params": {"n_particles": n, "n_robots": m, "variant": variant}})
+                us = _median_us(
+                    functools.partial(allocate, pos, w, m, i, (-25.0, 0.0), (25.0, 0.0), variant),
+                    3 if quick else 15,
+                )
+                out.append(
+                    {
+                        "name": "allocate_us",
+                        "value": us,
+                        "unit": "us",
+                        "params": {"n_particles": n, "n_robots": m, "variant": variant},
+                    }
+                )
     return out
 
 
@@ -59,7 +68,7 @@ def bench_replan(quick: bool) -> list[Record]:
     horizons = (5, 20) if quick else (5, 10, 15, 20, 25, 30)
     for n in (1000, 2000):
         for k in horizons:
-            env = acp_env.parallel_env("two_rooms", **{"filter.n_particles": n})
+            env = acp_env.parallel_env("two_rooms", overrides={"filter.n_particles": n})
             env.reset(seed=0)
             policy = make_pf_dwaa(env, horizon=k, seed=0)
             positions = env.unwrapped.robot_positions
@@ -70,9 +79,14 @@ def bench_replan(quick: bool) -> list[Record]:
                     policy._plan_robot(i, positions)
                     times.append(1e3 * (time.perf_counter() - t0))
             for stat, value in (("median", np.median(times)), ("p95", np.percentile(times, 95))):
-                out.append({"name": "replan_ms", "value": float(value), "unit": "ms",
-                            "params": {"horizon": k, "n_particles": n, "n_robots": 4,
-                                       "stat": stat}})
+                out.append(
+                    {
+                        "name": "replan_ms",
+                        "value": float(value),
+                        "unit": "ms",
+                        "params": {"horizon": k, "n_particles": n, "n_robots": 4, "stat": stat},
+                    }
+                )
     return out
 
 
@@ -80,14 +94,24 @@ def bench_realtime(quick: bool) -> list[Record]:
     from acp_env.rollout import run_episode
 
     max_time = 20.0 if quick else 120.0
-    env = acp_env.parallel_env("two_rooms", **{"episode.max_time": max_time})
+    env = acp_env.parallel_env("two_rooms", overrides={"episode.max_time": max_time})
     policy = make_pf_dwaa(env, horizon=20)
     t0 = time.perf_counter()
     result = run_episode(env, policy, seed=0)
     wall = time.perf_counter() - t0
-    return [{"name": "episode_realtime_factor", "value": result.metrics["sim_time_s"] / wall,
-             "unit": "x", "params": {"scenario": "two_rooms", "method": "pf_dwaa",
-                                     "n_robots": 4, "sim_time_s": result.metrics["sim_time_s"]}}]
+    return [
+        {
+            "name": "episode_realtime_factor",
+            "value": result.metrics["sim_time_s"] / wall,
+            "unit": "x",
+            "params": {
+                "scenario": "two_rooms",
+                "method": "pf_dwaa",
+                "n_robots": 4,
+                "sim_time_s": result.metrics["sim_time_s"],
+            },
+        }
+    ]
 
 
 def run(quick: bool = False) -> list[Record]:

@@ -26,8 +26,9 @@ __all__ = ["GridRoutes", "PathFollower", "segment_clear"]
 FloatArray = NDArray[np.float64]
 
 
-def segment_clear(floorplan: FloorPlan, a: FloatArray, b: FloatArray, radius: float,
-                  spacing: float = 0.1) -> bool:
+def segment_clear(
+    floorplan: FloorPlan, a: FloatArray, b: FloatArray, radius: float, spacing: float = 0.1
+) -> bool:
     """True if a robot of ``radius`` [m] can move straight from ``a`` to ``b`` (2,) [m]."""
     n = max(2, math.ceil(math.dist(a, b) / spacing) + 1)
     pts = np.linspace(np.asarray(a, float), np.asarray(b, float), n)
@@ -41,8 +42,9 @@ class GridRoutes:
     ``radius`` [m] (plus ``margin``). Routes are lists of cell centres, from start to goal.
     """
 
-    def __init__(self, floorplan: FloorPlan, radius: float, cell: float = 0.5,
-                 margin: float = 0.05) -> None:
+    def __init__(
+        self, floorplan: FloorPlan, radius: float, cell: float = 0.5, margin: float = 0.05
+    ) -> None:
         self.floorplan = floorplan
         self.cell = cell
         b = floorplan.bounds
@@ -60,20 +62,24 @@ class GridRoutes:
         rows, cols = self.rows, self.cols
         src, dst, cost = [], [], []
         for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-            r, c = np.meshgrid(np.arange(rows - dr), np.arange(max(0, -dc), cols - max(0, dc)),
-                               indexing="ij")
+            r, c = np.meshgrid(
+                np.arange(rows - dr), np.arange(max(0, -dc), cols - max(0, dc)), indexing="ij"
+            )
             a = (r * cols + c).ravel()
             b = ((r + dr) * cols + c + dc).ravel()
             ok = self.free[a] & self.free[b]
             if dr and dc:  # no corner cutting past a blocked cell
-                ok &= self.free[(r * cols + c + dc).ravel()] & self.free[((r + dr) * cols + c).ravel()]
+                ok &= (
+                    self.free[(r * cols + c + dc).ravel()]
+                    & self.free[((r + dr) * cols + c).ravel()]
+                )
             src.append(a[ok])
             dst.append(b[ok])
             cost.append(np.full(int(ok.sum()), math.hypot(dr, dc) * self.cell))
         s, d, w = np.concatenate(src), np.concatenate(dst), np.concatenate(cost)
         n = rows * cols
-        return coo_matrix((np.concatenate([w, w]), (np.concatenate([s, d]), np.concatenate([d, s]))),
-                          shape=(n, n)).tocsr()
+        both = (np.concatenate([s, d]), np.concatenate([d, s]))
+        return coo_matrix((np.concatenate([w, w]), both), shape=(n, n)).tocsr()
 
     def nearest_free(self, point: FloatArray) -> int:
         """Index of the free grid cell nearest ``point`` (2,) [m]."""

@@ -63,8 +63,14 @@ class ScriptedPolicy:
     Subclasses implement :meth:`_plan_team` (the periodic round) and :meth:`_plan_robot`.
     """
 
-    def __init__(self, env: Any, seed: int | None = None, replan_period_s: float = 2.0,
-                 tolerance: float = 0.35, stuck_time_s: float = 2.0) -> None:
+    def __init__(
+        self,
+        env: Any,
+        seed: int | None = None,
+        replan_period_s: float = 2.0,
+        tolerance: float = 0.35,
+        stuck_time_s: float = 2.0,
+    ) -> None:
         if not replan_period_s > 0:
             raise ValueError(f"replan_period_s must be > 0 [s], got {replan_period_s}")
         self.env: ACPParallelEnv = env.unwrapped
@@ -80,8 +86,9 @@ class ScriptedPolicy:
 
     def reset(self, seed: int | None = None) -> None:
         self.rng = np.random.default_rng(seed if seed is not None else self._seed)
-        self.followers = [PathFollower(self.tolerance, self.stuck_time_s)
-                          for _ in range(self.n_robots)]
+        self.followers = [
+            PathFollower(self.tolerance, self.stuck_time_s) for _ in range(self.n_robots)
+        ]
         self._next_round = 0.0
         self._last_plan = [-math.inf] * self.n_robots
         self.plan_ms: list[float] = []
@@ -105,9 +112,12 @@ class ScriptedPolicy:
                     self._timed_plan(i, positions)
         if env.render_mode is not None:
             self._annotate()
-        return {agent: self.followers[self.agents.index(agent)].command(
-                    positions[self.agents.index(agent)], env.dt).astype(np.float32)
-                for agent in observations}
+        return {
+            agent: self.followers[self.agents.index(agent)]
+            .command(positions[self.agents.index(agent)], env.dt)
+            .astype(np.float32)
+            for agent in observations
+        }
 
     def metrics(self) -> dict[str, Any]:
         """Policy-side episode metrics (merged into the evaluation row)."""
@@ -163,22 +173,33 @@ class EntropyPlannerPolicy(ScriptedPolicy):
     tree's sampling budget.
     """
 
-    def __init__(self, env: Any, seed: int | None = None, *,
-                 allocation: Literal["dwaa", "none", "fixed_area"] = "dwaa",
-                 belief: Literal["shared", "own"] = "shared",
-                 variant: Literal["paper", "consistent"] = "paper",
-                 horizon: int = 20, step: float = 1.0, n_iterations: int = 100,
-                 reach_fallback: bool = True, replan_period_s: float = 3.0,
-                 **follower: Any) -> None:
+    def __init__(
+        self,
+        env: Any,
+        seed: int | None = None,
+        *,
+        allocation: Literal["dwaa", "none", "fixed_area"] = "dwaa",
+        belief: Literal["shared", "own"] = "shared",
+        variant: Literal["paper", "consistent"] = "paper",
+        horizon: int = 20,
+        step: float = 1.0,
+        n_iterations: int = 100,
+        reach_fallback: bool = True,
+        replan_period_s: float = 3.0,
+        **follower: Any,
+    ) -> None:
         if allocation not in ("dwaa", "none", "fixed_area"):
-            raise ValueError(f"allocation must be 'dwaa', 'none' or 'fixed_area', got {allocation!r}")
+            raise ValueError(
+                f"allocation must be 'dwaa', 'none' or 'fixed_area', got {allocation!r}"
+            )
         if belief not in ("shared", "own"):
             raise ValueError(f"belief must be 'shared' or 'own', got {belief!r}")
         if variant not in ("paper", "consistent"):
             raise ValueError(f"variant must be 'paper' or 'consistent', got {variant!r}")
         if not isinstance(horizon, int) or horizon < 1:
-            raise ValueError(f"horizon (the maximum path size K) must be an integer >= 1, "
-                             f"got {horizon!r}")
+            raise ValueError(
+                f"horizon (the maximum path size K) must be an integer >= 1, got {horizon!r}"
+            )
         self.allocation = allocation
         self.belief_mode = belief
         self.variant = variant
@@ -204,9 +225,17 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         self.own_beliefs: list[ParticleFilter] = []
         if self.belief_mode == "own":
             cfg = self.env.config.filter
-            self.own_beliefs = [ParticleFilter(self.env.floorplan, cfg.n_particles, cfg.sigma,
-                                               self.rng, cfg.resample, cfg.ess_threshold)
-                                for _ in range(self.n_robots)]
+            self.own_beliefs = [
+                ParticleFilter(
+                    self.env.floorplan,
+                    cfg.n_particles,
+                    cfg.sigma,
+                    self.rng,
+                    cfg.resample,
+                    cfg.ess_threshold,
+                )
+                for _ in range(self.n_robots)
+            ]
 
     def _observe(self, infos: dict[str, dict[str, Any]]) -> None:
         if self.belief_mode != "own":
@@ -217,7 +246,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         positions = self.env.robot_positions
         for i, pf in enumerate(self.own_beliefs):
             reading = bool(infos.get(self.agents[i], {}).get("reading", False))
-            pf.step(positions[i:i + 1], np.array([reading]), self.env.sensor, self.rng)
+            pf.step(positions[i : i + 1], np.array([reading]), self.env.sensor, self.rng)
 
     def _particles(self, i: int) -> tuple[FloatArray, FloatArray]:
         if self.belief_mode == "own":
@@ -233,8 +262,9 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         pf = self.env.belief
         if self.allocation == "dwaa":
             for i in robots:
-                self._subsets[i] = allocate(pf.positions, pf.weights, self.n_robots, i,
-                                            self.p_ini, self.p_end, self.variant)
+                self._subsets[i] = allocate(
+                    pf.positions, pf.weights, self.n_robots, i, self.p_ini, self.p_end, self.variant
+                )
         elif self.allocation == "fixed_area":
             assert self._bounds is not None
             owners = fixed_area_owners(pf.positions, self._bounds, self.p_ini, self.p_end)
@@ -267,8 +297,17 @@ class EntropyPlannerPolicy(ScriptedPolicy):
     def _plan_path(self, i: int, positions: FloatArray) -> FloatArray:
         pts, w = self._particles(i)
         sigma = self.env.config.filter.sigma
-        result = plan(positions[i], pts, w, self.env.floorplan, self.env.sensor, sigma,
-                      self.radius, self.rrt, self.rng)
+        result = plan(
+            positions[i],
+            pts,
+            w,
+            self.env.floorplan,
+            self.env.sensor,
+            sigma,
+            self.radius,
+            self.rrt,
+            self.rng,
+        )
         if self.env.render_mode is not None:
             self.trees[self.agents[i]] = (result.nodes, result.parents)
         path = result.path
@@ -280,8 +319,11 @@ class EntropyPlannerPolicy(ScriptedPolicy):
     def _route_to_mass(self, start: FloatArray, pts: FloatArray, w: FloatArray) -> FloatArray:
         """Grid route to the particle of the subset with the best weight-to-distance ratio."""
         d = self.routes.distances_from(start)
-        cells = np.clip(((pts - self.routes.centers[0]) / self.routes.cell + 0.5).astype(int),
-                        0, [self.routes.cols - 1, self.routes.rows - 1])
+        cells = np.clip(
+            ((pts - self.routes.centers[0]) / self.routes.cell + 0.5).astype(int),
+            0,
+            [self.routes.cols - 1, self.routes.rows - 1],
+        )
         dist = d[cells[:, 1] * self.routes.cols + cells[:, 0]]
         reachable = np.isfinite(dist) & (w > 0)
         if not reachable.any():  # e.g. all mass behind a barrier: get as close as possible
@@ -318,8 +360,9 @@ class LawnmowerPolicy(ScriptedPolicy):
     routes where a straight line would hit a wall. The sweep repeats, reversed, forever.
     """
 
-    def __init__(self, env: Any, seed: int | None = None, lane_spacing: float = 1.2,
-                 **kw: Any) -> None:
+    def __init__(
+        self, env: Any, seed: int | None = None, lane_spacing: float = 1.2, **kw: Any
+    ) -> None:
         if not lane_spacing > 0:
             raise ValueError(f"lane_spacing must be > 0 [m], got {lane_spacing}")
         base = env.unwrapped
@@ -361,7 +404,7 @@ class LawnmowerPolicy(ScriptedPolicy):
     def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
         sweep = self.sweeps[i][::-1] if self._reverse[i] else self.sweeps[i]
         if len(sweep) == 0:
-            return positions[i:i + 1].copy()
+            return positions[i : i + 1].copy()
         if self.plan_ms and self.followers[i].done:
             self._reverse[i] = not self._reverse[i]
             sweep = sweep[::-1]
@@ -383,9 +426,16 @@ class GreedyPolicy(ScriptedPolicy):
     grid and heads for the cell maximising ``mass / (1 + route length / distance_scale)``.
     """
 
-    def __init__(self, env: Any, seed: int | None = None, cluster: float = 2.0,
-                 distance_scale: float = 5.0, allocate_particles: bool = True,
-                 replan_period_s: float = 2.0, **kw: Any) -> None:
+    def __init__(
+        self,
+        env: Any,
+        seed: int | None = None,
+        cluster: float = 2.0,
+        distance_scale: float = 5.0,
+        allocate_particles: bool = True,
+        replan_period_s: float = 2.0,
+        **kw: Any,
+    ) -> None:
         base = env.unwrapped
         self.cluster = cluster
         self.distance_scale = distance_scale
@@ -399,20 +449,24 @@ class GreedyPolicy(ScriptedPolicy):
     def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
         pf = self.env.belief
         if self.allocate_particles:
-            idx = allocate(pf.positions, pf.weights, self.n_robots, i, self.p_ini, self.p_end,
-                           "consistent")
+            idx = allocate(
+                pf.positions, pf.weights, self.n_robots, i, self.p_ini, self.p_end, "consistent"
+            )
             pts, w = pf.positions[idx], pf.weights[idx]
         else:
             pts, w = pf.positions, pf.weights
         if len(pts) == 0:
-            return positions[i:i + 1].copy()
+            return positions[i : i + 1].copy()
         keys = np.floor(pts / self.cluster).astype(np.int64)
         uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
         mass = np.bincount(inverse.ravel(), weights=w)
         centres = np.array([pts[inverse.ravel() == k].mean(axis=0) for k in range(len(uniq))])
         d = self.routes.distances_from(positions[i])
-        grid = np.clip(((centres - self.routes.centers[0]) / self.routes.cell + 0.5).astype(int),
-                       0, [self.routes.cols - 1, self.routes.rows - 1])
+        grid = np.clip(
+            ((centres - self.routes.centers[0]) / self.routes.cell + 0.5).astype(int),
+            0,
+            [self.routes.cols - 1, self.routes.rows - 1],
+        )
         dist = d[grid[:, 1] * self.routes.cols + grid[:, 0]]
         dist = np.where(np.isfinite(dist), dist, np.hypot(*(centres - positions[i]).T) * 10)
         best = centres[int(np.argmax(mass / (1.0 + dist / self.distance_scale)))]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -214,7 +213,7 @@ def test_clear_mode_terminates_when_the_accessible_region_is_clear() -> None:
     metrics = infos["robot_0"]["episode"]
     assert metrics["completion_time_s"] == pytest.approx(2 * DT)
     assert metrics["steps"] == 2
-    assert math.isnan(metrics["first_detection_time_s"])
+    assert metrics["first_detection_time_s"] is None
     assert all(infos[a]["episode"] == metrics for a in env.possible_agents)
     assert env.agents == []
     with pytest.raises(RuntimeError, match=r"finished episode.*reset\(\)"):
@@ -250,7 +249,7 @@ def test_track_mode_never_terminates_and_measures_tracking() -> None:
         assert not any(truncations.values()) or k == 10
     metrics = infos["robot_0"]["episode"]
     assert metrics["first_detection_time_s"] == pytest.approx(DT)
-    assert math.isnan(metrics["completion_time_s"])
+    assert metrics["completion_time_s"] is None
     assert 0.0 <= metrics["tracking_error_m"] < 1.5  # the belief gathered around robot_0
     assert env.agents == []
 
@@ -268,7 +267,7 @@ def test_truncation_at_max_time_with_all_metrics() -> None:
     assert set(metrics) >= METRIC_KEYS
     assert metrics["steps"] == 5
     assert metrics["sim_time_s"] == pytest.approx(1.0)
-    assert math.isnan(metrics["completion_time_s"])
+    assert metrics["completion_time_s"] is None
     assert metrics["final_entropy"] == infos["robot_0"]["entropy"]
     assert metrics["final_accessible_mass"] == infos["robot_0"]["accessible_mass"]
     assert metrics["collisions_robot_robot"] == metrics["collisions_robot_wall"] == 0

@@ -31,9 +31,10 @@ def test_parallel_api(name: str) -> None:
 
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_parallel_seed(name: str) -> None:
-    # Within an episode only: the final infos hold NaN metrics (e.g. no detection yet), which
-    # PettingZoo's data_equivalence compares with ``==``; test_determinism covers episode ends.
     parallel_seed_test(lambda: acp_env.parallel_env(name), num_cycles=15)
+    # across the episode end too: the final infos carry the metrics, with None (never NaN,
+    # which PettingZoo's data_equivalence would find unequal to itself) for what did not happen
+    parallel_seed_test(lambda: acp_env.parallel_env(name, **SHORT), num_cycles=30)
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
@@ -45,6 +46,7 @@ def test_aec_api(name: str) -> None:
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_aec_seed_and_state(name: str) -> None:
     seed_test(lambda: acp_env.env(name), num_cycles=15)
+    seed_test(lambda: acp_env.env(name, **SHORT), num_cycles=30)
     state_test(acp_env.env(name), acp_env.parallel_env(name), num_cycles=10)
 
 

@@ -80,7 +80,7 @@ def test_run_episode_stops_at_termination(small_scenario_data: dict[str, Any]) -
     m = run_episode(env, RandomPolicy(env), seed=0).metrics
     assert m["steps"] == 1  # the readers see the whole (10 m) map: found at once
     assert m["completion_time_s"] == pytest.approx(0.2) == m["first_detection_time_s"]
-    assert not math.isnan(m["tracking_error_m"])
+    assert m["tracking_error_m"] is not None and not math.isnan(m["tracking_error_m"])
 
 
 def test_frames_need_rgb_array() -> None:
