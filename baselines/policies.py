@@ -170,7 +170,10 @@ class EntropyPlannerPolicy(ScriptedPolicy):
     ``"none"`` or ``"fixed_area"``. ``belief``: ``"shared"`` (the env's PF, fed by every robot)
     or ``"own"`` (each robot its own PF fed only by its own readings). ``horizon`` is the
     paper's maximum path size K; ``step`` [m] the tree's steering step; ``n_iterations`` the
-    tree's sampling budget.
+    tree's sampling budget; ``particle_bias`` the share of tree samples drawn near the robot's
+    particles. The defaults (100 iterations, bias 0.5, replanning every 5 s) were chosen on
+    short two_rooms runs: they keep one replanning near 10 ms (BENCHMARKS.md) and cleared more
+    belief mass than a bias of 0.2 or replanning every 3 s.
     """
 
     def __init__(
@@ -184,8 +187,9 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         horizon: int = 20,
         step: float = 1.0,
         n_iterations: int = 100,
+        particle_bias: float = 0.5,
         reach_fallback: bool = True,
-        replan_period_s: float = 3.0,
+        replan_period_s: float = 5.0,
         **follower: Any,
     ) -> None:
         if allocation not in ("dwaa", "none", "fixed_area"):
@@ -203,7 +207,9 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         self.allocation = allocation
         self.belief_mode = belief
         self.variant = variant
-        self.rrt = RRTStarConfig(horizon=horizon, step=step, n_iterations=n_iterations)
+        self.rrt = RRTStarConfig(
+            horizon=horizon, step=step, n_iterations=n_iterations, particle_bias=particle_bias
+        )
         self.reach_fallback = reach_fallback
         base = env.unwrapped
         self.radius = base.config.robots.radius
