@@ -231,16 +231,17 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         self.own_beliefs: list[ParticleFilter] = []
         if self.belief_mode == "own":
             cfg = self.env.config.filter
+            self._own_rngs = self.rng.spawn(self.n_robots)  # one stream per robot's own PF
             self.own_beliefs = [
                 ParticleFilter(
                     self.env.floorplan,
                     cfg.n_particles,
                     cfg.sigma,
-                    self.rng,
+                    rng,
                     cfg.resample,
                     cfg.ess_threshold,
                 )
-                for _ in range(self.n_robots)
+                for rng in self._own_rngs
             ]
 
     def _observe(self, infos: dict[str, dict[str, Any]]) -> None:
@@ -250,9 +251,9 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             self._fresh = False
             return
         positions = self.env.robot_positions
-        for i, pf in enumerate(self.own_beliefs):
+        for i, (pf, rng) in enumerate(zip(self.own_beliefs, self._own_rngs, strict=True)):
             reading = bool(infos.get(self.agents[i], {}).get("reading", False))
-            pf.step(positions[i : i + 1], np.array([reading]), self.env.sensor, self.rng)
+            pf.step(positions[i : i + 1], np.array([reading]), self.env.sensor, rng)
 
     def _particles(self, i: int) -> tuple[FloatArray, FloatArray]:
         if self.belief_mode == "own":
@@ -394,11 +395,14 @@ class LawnmowerPolicy(ScriptedPolicy):
         keep = np.abs(along - centre) <= 0.5 * self.routes.cell + 1e-9
         lane, across, pts = lane[keep], across[keep], cells[keep]
         order = np.lexsort((np.where(lane % 2 == 0, across, -across), lane))
-        pts = pts[order]
-        # thin each lane's run to waypoints about a lane spacing apart
-        keep_idx = [0]
-        for k in range(1, len(pts)):
-            if math.dist(pts[k], pts[keep_idx[-1]]) >= self.lane_spacing or k == len(pts) - 1:
+        pts, lane = pts[order], lane[order]
+        # thin each lane's run to waypoints about a lane spacing apart, keeping both lane ends
+        keep_idx: list[int] = []
+        for k in range(len(pts)):
+            first = k == 0 or lane[k] != lane[k - 1]
+            last = k == len(pts) - 1 or lane[k] != lane[k + 1]
+            far = bool(keep_idx) and math.dist(pts[k], pts[keep_idx[-1]]) >= self.lane_spacing
+            if first or last or far:
                 keep_idx.append(k)
         return pts[keep_idx]
 
@@ -408,12 +412,17 @@ class LawnmowerPolicy(ScriptedPolicy):
         self._reverse = [False] * self.n_robots
 
     def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
-        sweep = self.sweeps[i][::-1] if self._reverse[i] else self.sweeps[i]
-        if len(sweep) == 0:
+        if len(self.sweeps[i]) == 0:
             return positions[i : i + 1].copy()
-        if self.plan_ms and self.followers[i].done:
+        first = self._legs[i] == 0
+        if not first and self.followers[i].done:  # sweep finished: sweep back the other way
             self._reverse[i] = not self._reverse[i]
-            sweep = sweep[::-1]
+        self._legs[i] += 1
+        sweep = self.sweeps[i][::-1] if self._reverse[i] else self.sweeps[i]
+        if not first and not self.followers[i].done:
+            # stuck (e.g. behind a teammate): resume the sweep from its waypoint nearest the robot
+            nearest = int(np.argmin(np.sum((sweep - positions[i]) ** 2, axis=1)))
+            sweep = sweep[nearest:]
         # join the sweep from the robot, routing around walls where a straight leg is blocked
         points = [positions[i]]
         for p in sweep:

@@ -7,6 +7,7 @@ sizes, with or without a door), so that swapped axes or a route through a wall f
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -57,7 +58,7 @@ def test_routes_between_random_points_are_collision_free_grid_paths(scenario: st
         assert np.all(np.isclose(steps, 0.0) | np.isclose(steps, routes.cell))
         assert np.all(steps.max(axis=1) > 0.5 * routes.cell)
         # and every leg is straight-line free for the robot (no corner cutting past a wall)
-        for p, q in zip(route[:-1], route[1:], strict=True):
+        for p, q in itertools.pairwise(route):
             assert segment_clear(floorplan, p, q, RADIUS), (p, q)
         # the route is no shorter than the straight line, and its length is the Dijkstra distance
         length = _length(route)
@@ -73,10 +74,15 @@ def test_hospital_route_between_wards_goes_through_the_doors() -> None:
     start, goal = np.array([3.0, 5.0]), np.array([3.0, -5.0])  # ward n4 -> ward s4, across x=3
     assert not segment_clear(floorplan, start, goal, RADIUS)
     route = routes.route(start, goal)
-    # the wards' doors to the corridor are at x = 7.35 (1.2 m wide) in the walls 1.5 < |y| < 1.8
-    in_walls = route[(np.abs(route[:, 1]) > 1.5) & (np.abs(route[:, 1]) < 1.8)]
-    assert len(in_walls) >= 2 and set(np.sign(in_walls[:, 1])) == {-1.0, 1.0}
-    assert np.all(np.abs(in_walls[:, 0] - 7.35) < 0.6)
+    # the wards' doors to the corridor are at x = 7.35 (1.2 m wide) in the walls 1.5 < |y| < 1.8:
+    # where the route crosses the walls' mid-lines y = +-1.65, it is in a door
+    for wall_y in (1.65, -1.65):
+        a, b = route[:-1], route[1:]
+        crossing = (a[:, 1] - wall_y) * (b[:, 1] - wall_y) <= 0
+        assert crossing.sum() == 1
+        t = (wall_y - a[crossing, 1]) / (b[crossing, 1] - a[crossing, 1])
+        x = a[crossing, 0] + t * (b[crossing, 0] - a[crossing, 0])
+        assert abs(float(x[0]) - 7.35) < 0.6 - RADIUS
     assert _length(route) > math.dist(start, goal) + 3.0  # a real detour
 
 
@@ -94,13 +100,19 @@ def test_route_in_open_space_has_the_octile_length() -> None:
 def _two_room_map(with_door: bool) -> FloorPlan:
     """West 6 x 3 m and east 3 x 2 m, both accessible, a 0.8 m door at y = 1.5 or none."""
     doors = [{"rooms": ["west", "east"], "at": 1.5, "width": 0.8}] if with_door else []
-    return FloorPlan(MapConfig.model_validate({
-        "wall_thickness": 0.3,
-        "cell_size": 0.05,
-        "rooms": [{"name": "west", "x": [0.0, 6.0], "y": [0.0, 3.0], "accessible": True},
-                  {"name": "east", "x": [6.3, 9.3], "y": [0.0, 2.0], "accessible": True}],
-        "doors": doors,
-    }))
+    return FloorPlan(
+        MapConfig.model_validate(
+            {
+                "wall_thickness": 0.3,
+                "cell_size": 0.05,
+                "rooms": [
+                    {"name": "west", "x": [0.0, 6.0], "y": [0.0, 3.0], "accessible": True},
+                    {"name": "east", "x": [6.3, 9.3], "y": [0.0, 2.0], "accessible": True},
+                ],
+                "doors": doors,
+            }
+        )
+    )
 
 
 def test_unreachable_goal_gives_the_goal_alone() -> None:
@@ -153,8 +165,9 @@ def test_segment_clear_through_a_door() -> None:
 # ---------------------------------------------------------------------------- PathFollower
 
 
-def _drive(follower: PathFollower, start: FloatArray, speed: float, dt: float,
-           n_steps: int) -> tuple[list[FloatArray], list[int], list[FloatArray]]:
+def _drive(
+    follower: PathFollower, start: FloatArray, speed: float, dt: float, n_steps: int
+) -> tuple[list[FloatArray], list[int], list[FloatArray]]:
     """A kinematic point that moves at ``speed`` [m/s] along the follower's commands."""
     position = np.asarray(start, dtype=np.float64)
     positions, remaining, commands = [], [], []
@@ -172,13 +185,13 @@ def test_follower_reaches_the_waypoints_in_order_then_stops() -> None:
     follower = PathFollower(tolerance=0.2)
     follower.set_path(path)
     assert not follower.done and follower.remaining == 4
-    positions, remaining, commands = _drive(follower, np.zeros(2), speed=1.0, dt=0.1,
-                                            n_steps=200)
+    positions, remaining, commands = _drive(follower, np.zeros(2), speed=1.0, dt=0.1, n_steps=200)
     assert follower.done and follower.remaining == 0
     assert remaining == sorted(remaining, reverse=True)  # never goes back
     # each waypoint k was reached (within tolerance) before waypoint k+1 was aimed at
-    reached = [positions[j - 1] for j in range(1, len(remaining))
-               if remaining[j] < remaining[j - 1]]
+    reached = [
+        positions[j - 1] for j in range(1, len(remaining)) if remaining[j] < remaining[j - 1]
+    ]
     assert len(reached) == 4
     for point, waypoint in zip(reached, path, strict=True):
         assert math.dist(point, waypoint) <= 0.2 + 1e-9
@@ -241,9 +254,9 @@ def test_follower_slow_progress_is_not_stuck() -> None:
     position=st.tuples(st.floats(-10, 10), st.floats(-10, 10)),
     tolerance=st.floats(0.05, 1.0),
 )
-def test_follower_commands_are_unit_or_zero(path: list[tuple[float, float]],
-                                            position: tuple[float, float],
-                                            tolerance: float) -> None:
+def test_follower_commands_are_unit_or_zero(
+    path: list[tuple[float, float]], position: tuple[float, float], tolerance: float
+) -> None:
     follower = PathFollower(tolerance=tolerance)
     follower.set_path(np.array(path, dtype=np.float64).reshape(-1, 2))
     for _ in range(3):
