@@ -57,6 +57,7 @@ from numpy.typing import NDArray
 
 import acp_env
 from acp_env.belief import ParticleFilter, systematic_resample
+from acp_env.evaluation import bench as eval_bench
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
 
@@ -366,7 +367,9 @@ def _sweeps(floorplan: FloorPlan, n_steps: int, n_robots: int, step_m: float = 0
 def bench_pf(quick: bool) -> list[Record]:
     """``pf_step_us`` and ``pf_step_dense_reference_us`` at every N, and their ratio."""
     warmup, repeats, n_steps = (3, 3, 10) if quick else (20, 15, 40)
-    cfg = acp_env.load_scenario(SCENARIO)
+    # the reader without wall occlusion: the comparison is about culling, and the dense
+    # reference does not model occlusion (two_rooms itself has it on)
+    cfg = acp_env.load_scenario(SCENARIO, overrides={"sensor.occlusion": False})
     floorplan = FloorPlan(cfg.map)
     sensor = RFIDSensor(cfg.sensor, floorplan)
     sigma = cfg.filter.sigma
@@ -524,6 +527,7 @@ BUILTIN_SUITES: dict[str, Suite] = {
     "env": bench_env,
     "particle_filter": bench_pf,
     "memory": bench_memory,
+    "evaluation": eval_bench.run,
 }
 
 

@@ -354,8 +354,10 @@ class EntropyPlannerPolicy(ScriptedPolicy):
 
     def metrics(self) -> dict[str, Any]:
         out = super().metrics()
-        out["max_overlap_particles"] = max(self.overlaps) if self.overlaps else 0
-        out["unassigned_particles"] = max(self.unassigned) if self.unassigned else 0
+        allocates = self.allocation != "none" and self.belief_mode == "shared"
+        # None where nothing is allocated (pf_nodwaa, nopf_nodwaa): "0 overlap" would mislead
+        out["max_overlap_particles"] = max(self.overlaps, default=0) if allocates else None
+        out["unassigned_particles"] = max(self.unassigned, default=0) if allocates else None
         return out
 
 

@@ -3,26 +3,30 @@
 ``run(quick) -> list[record]`` (records as in :mod:`acp_env.bench`), registered in the
 ``acp_env.benchmarks`` entry-point group so that ``acp bench`` runs it.
 
+The workload is the ``smoke`` experiment (two_rooms, 2 robots, 300 particles, random and
+pf_dwaa with K = 10) with more seeds and 60 s episodes (300 env steps; about 0.05 s for random
+and 0.4 s for pf_dwaa on one core), so that the episodes, not the start-up, dominate;
+``eval_startup_s`` gives the fixed cost apart.
+
 ==========================  =========  ===========================================================
 name                        unit       what
 ==========================  =========  ===========================================================
-eval_episodes_per_min       1/min      the ``smoke`` experiment's episodes (more seeds) through
-                                       ``run_experiment``, end to end: worker start-up and CSV
-                                       writing included, summary and plots not;
-                                       ``backend`` local (``workers`` 1 and 2) and ray (2)
+eval_episodes_per_min       1/min      ``run_experiment`` end to end (workers started, rows
+                                       written; no summary, no plots): ``backend`` local with
+                                       ``workers`` 1 and 2, ray with 2
 eval_scaling_2_over_1       ratio      local episodes per minute at 2 workers / at 1 (ideal 2)
 eval_ray_overhead_ratio     ratio      Ray wall time / local wall time, 2 workers, same episodes
                                        (Ray's start and shutdown included; 1 = no overhead)
-eval_ray_init_s             s          ``ray.init`` of a local 2-CPU Ray (for scale)
+eval_startup_s              s          the fixed cost: a run of two one-step episodes
+                                       (pool or Ray start, imports, env and policy set-up)
 ==========================  =========  ===========================================================
 
-Without Ray installed the two Ray records are left out. Each backend runs the same episodes, in
+Without Ray installed the Ray records are left out. The configurations run the same episodes, in
 alternating order over the repeats, and the median wall time is reported.
 """
 
 from __future__ import annotations
 
-import logging
 import statistics
 import tempfile
 import time
@@ -41,11 +45,15 @@ def _record(name: str, value: float, unit: str, **params: Any) -> Record:
     return {"name": name, "value": float(value), "unit": unit, "params": params}
 
 
-def _workload(n_seeds: int) -> dict[str, Any]:
-    """The smoke experiment with ``n_seeds`` seeds, traces and snapshot off."""
-    config = load_experiment("smoke").config
-    data = config.model_dump(mode="json")
-    data.update(seeds=n_seeds, traces=False, snapshot={"enabled": False})
+def _workload(n_seeds: int, max_time_s: float = 60.0) -> dict[str, Any]:
+    """The smoke experiment with ``n_seeds`` seeds and ``max_time_s`` episodes, no traces."""
+    data = load_experiment("smoke").config.model_dump(mode="json")
+    data.update(
+        seeds=n_seeds,
+        traces=False,
+        snapshot={"enabled": False},
+        episode={"max_time": max_time_s},
+    )
     return data
 
 
@@ -75,19 +83,9 @@ def _ray_available() -> bool:
     return True
 
 
-def _ray_init_s() -> float:
-    import ray
-
-    t0 = time.perf_counter()
-    ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING)
-    elapsed = time.perf_counter() - t0
-    ray.shutdown()
-    return elapsed
-
-
 def run(quick: bool) -> list[Record]:
     """Measure the runner on the smoke workload; ``quick`` uses fewer seeds and one repeat."""
-    n_seeds, repeats = (4, 1) if quick else (16, 3)
+    n_seeds, repeats = (4, 1) if quick else (12, 3)
     experiment = _workload(n_seeds)
     configs: list[tuple[str, int]] = [("local", 1), ("local", 2)]
     if _ray_available():
@@ -101,7 +99,7 @@ def run(quick: bool) -> list[Record]:
             times[(backend, workers)].append(elapsed)
     wall = {c: statistics.median(v) for c, v in times.items()}
     rate = {c: 60.0 * n_episodes / w for c, w in wall.items()}
-    common = {"experiment": "smoke", "episodes": n_episodes}
+    common = {"experiment": "smoke", "episodes": n_episodes, "max_time_s": 60.0}
     records = [
         _record("eval_episodes_per_min", rate[c], "1/min", backend=c[0], workers=c[1], **common)
         for c in configs
@@ -119,5 +117,8 @@ def run(quick: bool) -> list[Record]:
                 **common,
             )
         )
-        records.append(_record("eval_ray_init_s", _ray_init_s(), "s", num_cpus=2))
+    for backend, workers in configs:
+        # one seed: one one-step episode per smoke method (2, enough for 2 workers)
+        startup, _ = time_run(_workload(1, max_time_s=0.2), backend, workers)
+        records.append(_record("eval_startup_s", startup, "s", backend=backend, workers=workers))
     return records

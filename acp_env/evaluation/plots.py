@@ -11,12 +11,14 @@ bars are 95 % confidence intervals of the mean (Wilson for rates).
                                          robot-robot collisions and DWAA's overlapping /
                                          unassigned particles vs m), one line per method;
                                          panels without data are left out
-``plots/methods_<sc>_<mode>.png``        without a swept parameter: bars per method of the
-                                         main metric, success rate, collisions, plan time,
-                                         distinct-door guarding where defined
+``plots/methods_<sc>_<mode>.png``        without a numeric swept parameter: bars per method
+                                         (and parameter values) of the main metric, success
+                                         rate, collisions, plan time, distinct-door guarding
+                                         where defined
 ``plots/traces_<sc>_<mode>.png``         with traces: belief entropy and accessible mass over
-                                         time, mean per method (± 95 % CI), one column per
-                                         grid point (at most 6)
+                                         time, mean per method (± 95 % CI, clipped to the
+                                         range observed), one column per grid point (at
+                                         most 6); an episode that ended keeps its last value
 ``plots/snapshot_<sc>__<method>.png``    the snapshot (paper Fig. 2): particles coloured by
                                          owning robot, robots, planned paths, the child
 =======================================  =====================================================
@@ -38,7 +40,7 @@ from numpy.typing import NDArray
 
 from acp_env.evaluation.results import load_rows
 from acp_env.evaluation.snapshot import SNAPSHOT_DIR, safe_name
-from acp_env.evaluation.summary import Group, group_rows, parameter_columns
+from acp_env.evaluation.summary import Group, group_rows, parameter_columns, student_t95
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -66,6 +68,7 @@ LABELS: dict[str, str] = {
     "success": "success rate",
     "guards_distinct_doors": "robots guarding distinct doors",
     "max_overlap_particles": "max. overlapping particles",
+    "unassigned_particles": "max. unassigned particles",
     "horizon": "maximum path size K",
     "robots.count": "number of robots m",
     "n_robots": "number of robots m",
@@ -209,8 +212,11 @@ def plot_sweep(
 # ---------------------------------------------------------------------- methods side by side
 
 
-def plot_methods(groups: Sequence[Group], out: Path) -> list[Path]:
-    """Bars per method of the metrics that have data, one file per scenario and mode."""
+def plot_methods(groups: Sequence[Group], out: Path, params: Sequence[str] = ()) -> list[Path]:
+    """Bars per group of the metrics that have data, one file per scenario and mode.
+
+    A bar is a method, with the values of the ``params`` that vary within the block.
+    """
     written: list[Path] = []
     blocks: dict[tuple[str, str], list[Group]] = {}
     for g in groups:
@@ -229,7 +235,16 @@ def plot_methods(groups: Sequence[Group], out: Path) -> list[Path]:
         fig = _figure(2.3 * len(metrics) + 0.6, 3.2)
         axes = np.atleast_1d(fig.subplots(1, len(metrics)))
         colors = _colors(len(members))
-        names = [g.method for g in members]
+        varying = [p for p in params if len({m.params[p] for m in members}) > 1]
+        names = [
+            g.method
+            + (
+                " (" + ", ".join(f"{SHORT.get(p, p)} = {g.params[p]}" for p in varying) + ")"
+                if varying
+                else ""
+            )
+            for g in members
+        ]
         for ax, metric in zip(axes, metrics, strict=True):
             _style(ax)
             stats = [g.stats(metric) for g in members]
@@ -301,7 +316,7 @@ def plot_traces(
         methods = list(dict.fromkeys(g.method for g in members))
         colors = dict(zip(methods, _colors(len(methods)), strict=True))
         fig = _figure(max(5.0, 2.6 * len(keys) + 1.0), 4.6)
-        axes = np.asarray(fig.subplots(2, len(keys), squeeze=False, sharex="col"))
+        axes = np.asarray(fig.subplots(2, len(keys), squeeze=False, sharex="col", sharey="row"))
         drawn = False
         for col, key in enumerate(keys):
             for g in points[key]:
@@ -320,17 +335,20 @@ def plot_traces(
                         label=g.method if col == 0 and row == 0 else None,
                     )
                     if len(traces) > 1:
-                        sem = values.std(axis=0, ddof=1) / math.sqrt(len(traces))
+                        # the 95 % CI of the mean, kept within the values observed
+                        half = student_t95(len(traces) - 1) * values.std(axis=0, ddof=1)
+                        half /= math.sqrt(len(traces))
                         ax.fill_between(
                             time_s,
-                            mean - 1.96 * sem,
-                            mean + 1.96 * sem,
+                            np.maximum(mean - half, values.min(axis=0)),
+                            np.minimum(mean + half, values.max(axis=0)),
                             color=colors[g.method],
                             alpha=0.18,
                             linewidth=0,
                         )
                     drawn = True
-            axes[0, col].set_title(key or scenario, fontsize=9)
+            if key:
+                axes[0, col].set_title(key, fontsize=9)
             axes[1, col].set_xlabel("time [s]")
             for row in range(2):
                 _style(axes[row, col])
@@ -360,9 +378,13 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
     y0 = min(walls[:, 2].min(initial=rooms[:, 2].min()), rooms[:, 2].min())
     y1 = max(walls[:, 3].max(initial=rooms[:, 3].max()), rooms[:, 3].max())
     span_x, span_y = x1 - x0, y1 - y0
-    axes_w = 5.0 if span_x >= span_y else 3.5  # [in]; the legend takes the rest of 7 in
-    height = min(7.5, max(2.0, axes_w * span_y / max(span_x, 1e-9) + 0.8))
-    fig = _figure(axes_w + 2.0, height)
+    wide = span_x >= span_y  # wide maps: legend on the right; tall ones: below
+    if wide:
+        axes_w = 5.0  # [in]
+        fig = _figure(axes_w + 2.0, min(7.5, max(2.0, axes_w * span_y / span_x + 0.8)))
+    else:
+        axes_h = 6.0  # [in]
+        fig = _figure(max(3.5, axes_h * span_x / max(span_y, 1e-9) + 1.0), axes_h + 1.4)
     ax = fig.subplots()
     ax.set_facecolor("#b2b6be")
     for (rx0, rx1, ry0, ry1), ok in zip(rooms, d["room_accessible"], strict=True):
@@ -406,12 +428,13 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
             pts = np.vstack([d["robots"][i], path])
             ax.plot(pts[:, 0], pts[:, 1], color=colors[i], linewidth=1.0)
     radius = float(d["robot_radius"])
-    for i, (rx, ry) in enumerate(d["robots"]):
+    for i, (rx, ry) in enumerate(d["robots"]):  # true size, and a marker seen on large maps
         ax.add_patch(
             Circle(
                 (rx, ry), radius, facecolor=colors[i], edgecolor="black", linewidth=0.8, zorder=5
             )
         )
+        ax.scatter([rx], [ry], s=36, color=colors[i], edgecolors="black", linewidths=0.8, zorder=5)
     tx, ty = d["target"]
     ax.scatter(
         [tx], [ty], marker="*", s=90, color="#ffd600", edgecolors="black", linewidths=0.6, zorder=6
@@ -454,20 +477,23 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
             label="child (true position)",
         )
     )
-    handles.append(Line2D([], [], color="#dc321e", linestyle="--", label="robot barrier"))
+    if not d["door_passable"].all():
+        handles.append(Line2D([], [], color="#dc321e", linestyle="--", label="robot barrier"))
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(
-        f"{d['scenario']}, {d['method']}, seed {int(d['seed'])}: t = "
-        f"{float(d['time_s']):.1f} s, accessible mass {float(d['accessible_mass']):.2f}",
+        f"{d['scenario']}, {d['method']}, seed {int(d['seed'])}\n"
+        f"t = {float(d['time_s']):.1f} s, belief mass in the accessible area "
+        f"{float(d['accessible_mass']):.2f}",
         fontsize=9,
     )
-    ax.legend(
-        handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False
-    )
+    if wide:
+        fig.legend(handles=handles, fontsize=7, loc="outside right upper", frameon=False)
+    else:
+        fig.legend(handles=handles, fontsize=7, loc="outside lower center", ncols=2, frameon=False)
     return _save(fig, out_path)
 
 
@@ -485,8 +511,8 @@ def plot_all(out_dir: Path | str) -> list[Path]:
     swept = [p for p in params if len({g.params[p] for g in groups}) > 1]
     for x in swept:
         written += plot_sweep(groups, x, params, plots)
-    if not swept:
-        written += plot_methods(groups, plots)
+    if not written:  # nothing swept, or only non-numeric parameters (e.g. a variant name)
+        written += plot_methods(groups, plots, params)
     written += plot_traces(groups, params, out / "traces", plots)
     snapshots = out / SNAPSHOT_DIR
     if snapshots.is_dir():

@@ -23,6 +23,9 @@ each row as it arrives, then write the summary, the snapshot and the plots.
 
 An interruption (Ctrl-C, or SIGTERM) stops the run and raises :class:`RunInterrupted`; every row
 written so far stays, and ``resume=True`` runs the rest.
+
+The local backend starts its workers with ``spawn``: a script that calls :func:`run_experiment`
+needs the usual ``if __name__ == "__main__":`` guard (the ``acp`` command has it).
 """
 
 from __future__ import annotations

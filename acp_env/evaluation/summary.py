@@ -34,6 +34,7 @@ __all__ = [
     "group_rows",
     "metric_stats",
     "parameter_columns",
+    "student_t95",
     "summary_table",
     "write_summary",
 ]
@@ -99,7 +100,8 @@ class Group:
         return metric_stats(self.values(metric), binary=metric in BINARY_METRICS)
 
 
-def _t95(dof: int) -> float:
+def student_t95(dof: int) -> float:
+    """The 0.975 quantile of Student's t with ``dof`` degrees of freedom."""
     from scipy import stats
 
     return float(stats.t.ppf(0.975, dof))
@@ -123,7 +125,7 @@ def metric_stats(values: NDArray[np.float64], binary: bool = False) -> MetricSta
         half = _Z95 * math.sqrt(mean * (1 - mean) / n + z2 / (4 * n * n)) / (1 + z2 / n)
         low, high = centre - half, centre + half
     elif n > 1:
-        half = _t95(n - 1) * std / math.sqrt(n)
+        half = student_t95(n - 1) * std / math.sqrt(n)
         low, high = mean - half, mean + half
     else:
         low = high = math.nan
@@ -213,12 +215,14 @@ def summary_table(
     return header, table
 
 
-def _pm(st: MetricStats, decimals: int) -> str:
+def _pm(st: MetricStats, decimals: int, n_ok: int) -> str:
+    """``mean ± half-width``, with ``(k/n)`` when defined in only k of the n ok episodes."""
     if st.n == 0:
         return "—"
-    if math.isnan(st.half_width):
-        return f"{st.mean:.{decimals}f}"
-    return f"{st.mean:.{decimals}f} ± {st.half_width:.{decimals}f}"
+    text = f"{st.mean:.{decimals}f}"
+    if not math.isnan(st.half_width):
+        text += f" ± {st.half_width:.{decimals}f}"
+    return text + (f" ({st.n}/{n_ok})" if st.n < n_ok else "")
 
 
 def _param_text(value: Any) -> str:
@@ -235,15 +239,16 @@ def _markdown(groups: Sequence[Group], grid: Sequence[str], title: str) -> str:
         "",
         "Mean ± half-width of the 95 % confidence interval (Student t; Wilson for rates) "
         "over the episodes where the metric is defined — completion times over the "
-        "episodes that completed. *success* = completed within max_time (clear, find) or "
-        "target detected (track).",
+        "episodes that completed; (k/n): defined in k of the n episodes. *success* = "
+        "completed within max_time (clear, find) or target detected (track).",
         "",
     ]
     blocks: dict[tuple[str, str], list[Group]] = {}
     for g in groups:
         blocks.setdefault((g.scenario, g.mode), []).append(g)
     for (scenario, mode), members in blocks.items():
-        metrics = [m for m in MD_METRICS if any(g.stats(m[0]).n for g in members)]
+        same = {"clear": "clear_time_s", "find": "first_detection_time_s"}.get(mode)  # = completion
+        metrics = [m for m in MD_METRICS if m[0] != same and any(g.stats(m[0]).n for g in members)]
         lines += [f"## {scenario} — mode `{mode}`", ""]
         head = ["method", *grid, "n", "success"]
         head += [f"{name} [{unit}]" if unit else name for _, name, unit, _ in metrics]
@@ -255,7 +260,7 @@ def _markdown(groups: Sequence[Group], grid: Sequence[str], title: str) -> str:
             n_text = f"{len(g.ok)}" + (f" (+{errors} errors)" if errors else "")
             succ_text = "—" if succ.n == 0 else f"{round(succ.mean * succ.n)}/{succ.n}"
             cells = [g.method, *(_param_text(g.params[k]) for k in grid), n_text, succ_text]
-            cells += [_pm(g.stats(col), dec) for col, _, _, dec in metrics]
+            cells += [_pm(g.stats(col), dec, len(g.ok)) for col, _, _, dec in metrics]
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)

@@ -15,7 +15,7 @@ methods:
   - {name: greedy}
   - {name: lawnmower}
   - {name: random}
-seeds: 4
+seeds: 10
 episode: {max_time: 600.0}
 traces: true
 snapshot: {time_s: 30.0}

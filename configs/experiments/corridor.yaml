@@ -12,7 +12,7 @@ scenarios:
 methods:
   - {name: pf_dwaa, horizon: 20}
   - {name: pf_nodwaa, horizon: 20}
-seeds: 10
+seeds: 50
 guard_radius_m: 3.0
 traces: true
 snapshot: {time_s: 200.0}

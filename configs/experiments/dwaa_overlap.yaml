@@ -15,6 +15,6 @@ methods:
   - {name: pf_dwaa, label: pf_dwaa_consistent, horizon: 20, variant: consistent}
 grid:
   robots.count: [2, 3, 4, 5, 6]
-seeds: 4
+seeds: 10
 episode: {max_time: 120.0}
 snapshot: {method: pf_dwaa_paper, time_s: 30.0, params: {robots.count: 4}}

@@ -14,6 +14,6 @@ methods:
   - {name: pf_dwaa}
 grid:
   horizon: [5, 10, 15, 20, 25, 30]
-seeds: 10
+seeds: 20
 traces: true
 snapshot: {time_s: 30.0, params: {horizon: 20}}

@@ -13,6 +13,6 @@ methods:
   - {name: nopf_nodwaa, horizon: 20}
 grid:
   robots.count: [1, 2, 3, 4, 5, 6]
-seeds: 5
+seeds: 10
 traces: true
 snapshot: {time_s: 60.0, params: {robots.count: 4}}

@@ -6,6 +6,8 @@
 # runs along y from -24 to -4 at x = 3.85 (so p_ini / p_end sit in its middle); one 4 x 4 m room
 # opens off its right side near the lower end, the other off its left side near the upper end, so
 # the two references split the corridor between the two rooms. Robot speed 0.5 m/s (indoor robots).
+# Walls block the reader (sensor.occlusion: "they were not able to detect the target"); a robot sees
+# into a room only through its open door.
 name: corridor
 description: "Paper V-C: a corridor with two rooms robots cannot enter, 2 robots guard the doors"
 map:
@@ -27,7 +29,7 @@ target:
   start_rooms: [room_a, room_b]
   sigma: 0.02
   room_change_rate: 0.0
-sensor: {r50: 0.64, spread: 0.197, max_range: 1.2, fn: 0.0, fp: 0.0, occlusion: false}
+sensor: {r50: 0.64, spread: 0.197, max_range: 1.2, fn: 0.0, fp: 0.0, occlusion: true}
 filter: {n_particles: 5000, sigma: 0.05}
 coordination: {p_ini: [3.85, -14.1], p_end: [3.85, -13.9]}
 episode: {mode: track, dt: 0.2, physics_substeps: 4, max_time: 240.0, clear_threshold: 0.01}

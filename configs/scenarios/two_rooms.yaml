@@ -8,7 +8,9 @@
 # here the small room sits just past the right end of the large room, behind a 0.3 m wall with no
 # door (the child stays in it, so particles cannot leak back into the large room and "clear" is
 # reachable; a door there would let the particles diffuse back at several % per second), and the
-# robots start at the left end. The reader sees through walls (no occlusion), as RFID does.
+# robots start at the left end. Walls block the reader (sensor.occlusion): the paper's robots "cannot
+# go into the small room and detect the target"; without occlusion a robot at the right wall would
+# detect the child 0.8 m away through the wall and end the search by detection, not by clearing.
 name: two_rooms
 description: "Paper V-A: 40x8 m room searched by 4 robots, target in a 2x2 m room robots cannot enter"
 map:
@@ -28,7 +30,7 @@ target:
   start_rooms: [small]
   sigma: 0.05
   room_change_rate: 0.0
-sensor: {r50: 0.64, spread: 0.197, max_range: 1.2, fn: 0.0, fp: 0.0, occlusion: false}
+sensor: {r50: 0.64, spread: 0.197, max_range: 1.2, fn: 0.0, fp: 0.0, occlusion: true}
 filter: {n_particles: 1000, sigma: 0.15}
 coordination: {p_ini: [-25.0, 0.0], p_end: [25.0, 0.0]}
 episode: {mode: clear, dt: 0.2, physics_substeps: 4, max_time: 600.0, clear_threshold: 0.01}

@@ -21,7 +21,7 @@ target:
   start_rooms: [small]
   sigma: 0.05
   room_change_rate: 0.0
-sensor: {r50: 0.64, spread: 0.197, max_range: 1.2, fn: 0.0, fp: 0.0, occlusion: false}
+sensor: {r50: 0.64, spread: 0.197, max_range: 1.2, fn: 0.0, fp: 0.0, occlusion: true}
 filter: {n_particles: 2000, sigma: 0.05}
 coordination: {p_ini: [-25.0, 0.0], p_end: [25.0, 0.0]}
 episode: {mode: clear, dt: 0.2, physics_substeps: 4, max_time: 1200.0, clear_threshold: 0.01}

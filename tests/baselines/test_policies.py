@@ -101,9 +101,11 @@ def test_run_episode_reports_planner_metrics(scenario: str, name: str) -> None:
     assert metrics["n_plans"] >= env.unwrapped.n_robots  # at least the first round
     for key in ("mean_plan_ms", "p95_plan_ms"):
         assert math.isfinite(metrics[key]) and metrics[key] > 0
-    if name in RRT_METHODS:
-        for key in ("max_overlap_particles", "unassigned_particles"):
+    for key in ("max_overlap_particles", "unassigned_particles"):
+        if name in ("pf_dwaa", "fixed_area"):  # the methods that allocate particles
             assert isinstance(metrics[key], int) and metrics[key] >= 0
+        elif name in RRT_METHODS:  # nothing allocated: no count, rather than a misleading 0
+            assert metrics[key] is None
 
 
 @pytest.mark.parametrize("name", ["pf_dwaa", "lawnmower", "greedy"])

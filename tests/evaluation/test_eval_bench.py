@@ -1,4 +1,4 @@
-"""The evaluation benchmark suite returns well-formed records (Ray left out: test_eval_ray)."""
+"""The evaluation benchmark suite: record shapes and arithmetic, and one real timed run."""
 
 from __future__ import annotations
 
@@ -8,34 +8,32 @@ import pytest
 
 from acp_env.evaluation import bench
 
+WALL = {("local", 1): 10.0, ("local", 2): 6.0, ("ray", 2): 9.0}  # [s] per configuration
 
-def test_quick_suite_records(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(bench, "_ray_available", lambda: False)
-    monkeypatch.setattr(bench, "_workload", lambda n_seeds: _small())
+
+def test_records_and_ratios(monkeypatch: pytest.MonkeyPatch) -> None:
+    def fake_time_run(experiment: dict, backend: str, workers: int) -> tuple[float, int]:
+        one_step = experiment["episode"]["max_time"] < 1.0
+        return (1.5 if one_step else WALL[(backend, workers)]), 24
+
+    monkeypatch.setattr(bench, "time_run", fake_time_run)
+    monkeypatch.setattr(bench, "_ray_available", lambda: True)
     records = bench.run(quick=True)
-    names = [r["name"] for r in records]
-    assert names == ["eval_episodes_per_min", "eval_episodes_per_min", "eval_scaling_2_over_1"]
+    by = {(r["name"], r["params"].get("backend"), r["params"].get("workers")): r for r in records}
     for rec in records:
         assert set(rec) == {"name", "value", "unit", "params"}
         assert math.isfinite(rec["value"]) and rec["value"] > 0
-    assert [r["params"]["workers"] for r in records[:2]] == [1, 2]
-    assert records[0]["unit"] == "1/min" and records[2]["unit"] == "ratio"
+    assert by[("eval_episodes_per_min", "local", 1)]["value"] == pytest.approx(24 * 6.0)
+    assert by[("eval_episodes_per_min", "local", 2)]["unit"] == "1/min"
+    assert by[("eval_scaling_2_over_1", None, None)]["value"] == pytest.approx(10 / 6)
+    assert by[("eval_ray_overhead_ratio", None, 2)]["value"] == pytest.approx(9 / 6)
+    assert by[("eval_startup_s", "ray", 2)]["value"] == 1.5
+    monkeypatch.setattr(bench, "_ray_available", lambda: False)
+    assert not any(r["params"].get("backend") == "ray" for r in bench.run(quick=True))
 
 
-def _small() -> dict[str, object]:
-    return {
-        "name": "bench-test",
-        "scenarios": [
-            {
-                "name": "two_rooms",
-                "overrides": {
-                    "robots.count": 2,
-                    "filter.n_particles": 200,
-                    "episode.max_time": 4.0,
-                },
-            }
-        ],
-        "methods": [{"name": "random"}],
-        "seeds": 4,
-        "snapshot": {"enabled": False},
-    }
+def test_a_real_timed_run() -> None:
+    experiment = bench._workload(1, max_time_s=2.0)
+    assert experiment["seeds"] == 1 and experiment["traces"] is False
+    elapsed, n = bench.time_run(experiment, "local", 2)
+    assert n == 2 and 0 < elapsed < 60

@@ -67,7 +67,7 @@ def test_smoke_writes_every_result_file(smoke: Path, smoke_specs: list[EpisodeSp
     _, rows = load_rows(smoke)
     assert sorted(r["episode_id"] for r in rows) == sorted(s.episode_id for s in smoke_specs)
     assert {r["status"] for r in rows} == {"ok"}
-    assert {r["method"] for r in rows} == {"random", "lawnmower"}
+    assert {r["method"] for r in rows} == {"random", "pf_dwaa"}
     config_text = load_experiment("smoke").text
     assert (smoke / "experiment.yaml").read_text() == config_text
     meta = json.loads((smoke / "meta.json").read_text())
@@ -77,7 +77,7 @@ def test_smoke_writes_every_result_file(smoke: Path, smoke_specs: list[EpisodeSp
         assert (smoke / name).stat().st_size > 0
     assert len(list((smoke / "traces").glob("*.npz"))) == len(smoke_specs)
     pngs = sorted(p.name for p in (smoke / "plots").glob("*.png"))
-    assert "snapshot_two_rooms__lawnmower.png" in pngs
+    assert "snapshot_two_rooms__pf_dwaa.png" in pngs
     assert any(p.startswith("traces_") for p in pngs)
     assert any(p.startswith("methods_") for p in pngs)
 
