@@ -171,7 +171,10 @@ class EntropyPlannerPolicy(ScriptedPolicy):
     or ``"own"`` (each robot its own PF fed only by its own readings). ``horizon`` is the
     paper's maximum path size K; ``step`` [m] the tree's steering step; ``n_iterations`` the
     tree's sampling budget; ``particle_bias`` the share of tree samples drawn near the robot's
-    particles. The defaults (100 iterations, bias 0.5, replanning every 5 s) were chosen on
+    particles. ``reachable_only`` allocates and plans on the particles in the region robots can
+    reach only: the paper allocates every particle, so once most of the belief sits in a room the
+    robots cannot enter (two_rooms, corridor), most robots are allocated particles they cannot
+    clear. The defaults (100 iterations, bias 0.5, replanning every 5 s) were chosen on
     short two_rooms runs: they keep one replanning near 10 ms (BENCHMARKS.md) and cleared more
     belief mass than a bias of 0.2 or replanning every 3 s.
     """
@@ -189,6 +192,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         n_iterations: int = 100,
         particle_bias: float = 0.5,
         reach_fallback: bool = True,
+        reachable_only: bool = False,
         replan_period_s: float = 5.0,
         **follower: Any,
     ) -> None:
@@ -211,6 +215,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             horizon=horizon, step=step, n_iterations=n_iterations, particle_bias=particle_bias
         )
         self.reach_fallback = reach_fallback
+        self.reachable_only = reachable_only
         base = env.unwrapped
         self.radius = base.config.robots.radius
         self.routes = GridRoutes(base.floorplan, self.radius)
@@ -255,28 +260,40 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             reading = bool(infos.get(self.agents[i], {}).get("reading", False))
             pf.step(positions[i : i + 1], np.array([reading]), self.env.sensor, rng)
 
+    def _pool(self, pf: ParticleFilter) -> NDArray[np.intp]:
+        """Indices of the particles planned and allocated on: all, or with ``reachable_only``
+        those in the region robots can reach (all again when none is left there)."""
+        if self.reachable_only:
+            reachable = np.flatnonzero(self.env.floorplan.is_accessible(pf.positions))
+            if len(reachable):
+                return reachable
+        return np.arange(pf.n_particles)
+
     def _particles(self, i: int) -> tuple[FloatArray, FloatArray]:
         if self.belief_mode == "own":
             pf = self.own_beliefs[i]
-            return pf.positions, pf.weights
-        pf = self.env.belief
-        if self.allocation == "none":
-            return pf.positions, pf.weights
-        idx = self._subsets[i]
+            idx = self._pool(pf)
+        elif self.allocation == "none":
+            pf = self.env.belief
+            idx = self._pool(pf)
+        else:
+            pf = self.env.belief
+            idx = self._subsets[i]
         return pf.positions[idx], pf.weights[idx]
 
     def _allocate(self, robots: list[int]) -> None:
         pf = self.env.belief
+        pool = self._last_pool = self._pool(pf)
+        pos, w = pf.positions[pool], pf.weights[pool]
         if self.allocation == "dwaa":
             for i in robots:
-                self._subsets[i] = allocate(
-                    pf.positions, pf.weights, self.n_robots, i, self.p_ini, self.p_end, self.variant
-                )
+                mine = allocate(pos, w, self.n_robots, i, self.p_ini, self.p_end, self.variant)
+                self._subsets[i] = pool[mine]
         elif self.allocation == "fixed_area":
             assert self._bounds is not None
-            owners = fixed_area_owners(pf.positions, self._bounds, self.p_ini, self.p_end)
+            owners = fixed_area_owners(pos, self._bounds, self.p_ini, self.p_end)
             for i in robots:
-                self._subsets[i] = np.flatnonzero(owners == i)
+                self._subsets[i] = pool[owners == i]
 
     def _plan_team(self, positions: FloatArray) -> None:
         if self.allocation != "none" and self.belief_mode == "shared":
@@ -287,7 +304,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             for idx in self._subsets:
                 claims[idx] += 1
             self.overlaps.append(int((claims > 1).sum()))
-            self.unassigned.append(int((claims == 0).sum()))
+            self.unassigned.append(int((claims[self._last_pool] == 0).sum()))
         else:
             alloc_ms = 0.0
         for i in range(self.n_robots):

@@ -10,7 +10,7 @@ total_steps: 10_000_000      # agent-steps; see README/BENCHMARKS for the measur
 env:
   scenario: two_rooms
   overrides: {}
-  copies: 8                  # 8 copies x 4 robots = 32 slots
+  copies: 16                 # 16 copies x 4 robots = 64 slots
   workers: 2                 # env copies in 2 worker processes (both cores)
 policy:
   extractor: belief_cnn
@@ -22,9 +22,10 @@ policy:
   activation: tanh
 ppo:
   learning_rate: 3.0e-4
-  n_steps: 256               # per slot: rollouts of 256 x 32 = 8192 samples
+  n_steps: 128               # per slot: rollouts of 128 x 64 = 8192 samples
   batch_size: 1024
-  n_epochs: 4
+  n_epochs: 2                # an update pass costs ~70 us/sample on one core: 2 epochs keep
+                             # the run at >= 3000 agent-steps/s (4 epochs: ~2000)
   gamma: 0.995               # dt = 0.2 s: a 200-step (40 s) horizon
   gae_lambda: 0.95
   clip_range: 0.2
