@@ -589,3 +589,40 @@ def test_dwaa_spreads_the_team_more_than_no_allocation() -> None:
             collisions[name] += metrics["collisions_robot_robot"]
     assert np.mean(spread["pf_dwaa"]) > 1.5 * np.mean(spread["pf_nodwaa"]), spread
     assert collisions["pf_dwaa"] < collisions["pf_nodwaa"], collisions
+
+
+@pytest.mark.parametrize("variant", ["paper", "consistent"])
+def test_reachable_only_allocates_the_particles_robots_can_reach(variant: str) -> None:
+    env = _env()
+    policy = baselines.make_policy(
+        "pf_dwaa", env, seed=0, **_options("pf_dwaa", variant=variant, reachable_only=True)
+    )
+    observations, infos = env.reset(seed=0)
+    policy.reset(seed=0)
+    belief = env.unwrapped.belief
+    # half of the belief in the small room the robots cannot enter
+    inside = np.column_stack([np.linspace(20.5, 22.1, 200), np.zeros(200)])
+    outside = np.column_stack([np.linspace(-19.0, 19.0, 200), np.zeros(200)])
+    belief.set_particles(np.vstack([inside, outside]))
+    policy.act(observations, infos)
+    owned = np.concatenate(policy._subsets)
+    assert len(owned) > 0 and np.all(owned >= 200)  # only the large room's particles
+    if variant == "consistent":
+        assert sorted(owned.tolist()) == list(range(200, 400))  # all of them, once each
+        assert policy.metrics()["unassigned_particles"] == 0  # counted among reachable ones
+    # the paper's allocation spends part of the team on the small room
+    paper = baselines.make_policy("pf_dwaa", env, seed=0, **_options("pf_dwaa", variant=variant))
+    paper.reset(seed=0)
+    paper.act(observations, infos)
+    assert np.any(np.concatenate(paper._subsets) < 200)
+
+
+def test_reachable_only_falls_back_to_every_particle_when_none_is_reachable() -> None:
+    env = _env()
+    policy = baselines.make_policy("pf_nodwaa", env, seed=0, reachable_only=True)
+    env.reset(seed=0)
+    policy.reset(seed=0)
+    belief = env.unwrapped.belief
+    belief.set_particles(np.column_stack([np.linspace(20.5, 22.1, 50), np.zeros(50)]))
+    positions, weights = policy._particles(0)
+    assert len(positions) == 50 and weights.sum() == pytest.approx(1.0)
