@@ -10,10 +10,13 @@ scenarios:
   - name: two_rooms
     overrides: {robots.count: 4, robots.max_speed: 2.0, filter.sigma: 0.15,
                 filter.n_particles: 1000}
+# reachable_only: the paper's allocation (every particle) leaves most robots on particles in the
+# small room they cannot clear, and then no run clears the large room within 600 s
+# (two_rooms_methods.yaml compares both); K is what this experiment varies.
 methods:
-  - {name: pf_dwaa}
+  - {name: pf_dwaa, reachable_only: true}
 grid:
   horizon: [5, 10, 15, 20, 25, 30]
-seeds: 20
+seeds: 10
 traces: true
 snapshot: {time_s: 30.0, params: {horizon: 20}}

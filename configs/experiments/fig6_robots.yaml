@@ -7,12 +7,14 @@ name: fig6_robots
 description: "Paper Fig. 6: completion time vs number of robots, PF-DWAA vs PF-noDWAA vs noPF-noDWAA"
 scenarios:
   - name: two_rooms_slow
+# reachable_only for all three (see fig5_horizon.yaml): every method plans on the particles in
+# the large room, so the comparison is about allocation and belief sharing alone.
 methods:
-  - {name: pf_dwaa, horizon: 20}
-  - {name: pf_nodwaa, horizon: 20}
-  - {name: nopf_nodwaa, horizon: 20}
+  - {name: pf_dwaa, horizon: 20, reachable_only: true}
+  - {name: pf_nodwaa, horizon: 20, reachable_only: true}
+  - {name: nopf_nodwaa, horizon: 20, reachable_only: true}
 grid:
   robots.count: [1, 2, 3, 4, 5, 6]
-seeds: 10
+seeds: 5
 traces: true
 snapshot: {time_s: 60.0, params: {robots.count: 4}}

@@ -14,7 +14,7 @@ methods:
   - {name: pf_dwaa, horizon: 10}
   - {name: pf_nodwaa, horizon: 10}
   - {name: fixed_area, horizon: 10}
-seeds: 20
+seeds: 10
 episode: {mode: [find, track], max_time: 600.0}
 traces: true
 snapshot: {time_s: 60.0}
