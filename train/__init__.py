@@ -8,6 +8,9 @@
 ``train.features``     ``BeliefCNN``, the default feature extractor (belief raster + state)
 ``train.config``       ``TrainConfig``: the validated YAML of ``acp train`` (``configs/train/``)
 ``train.trainer``      ``train(config, out_dir, resume)``: build, learn, evaluate, checkpoint
+``train.evaluation``   evaluation during training on held-out seeds, beside ``pf_dwaa``
+``train.callbacks``    SB3 callbacks: progress bar, episode metrics, periodic tasks, timing
+``train.copies``       env copies and the worker process (no torch: workers stay light)
 ``train.policy``       ``SB3Policy``: a trained model as an ``acp_env`` policy (method ``sb3``)
 ``train.cli``          ``acp train TRAIN.yaml [--out DIR] [--resume]``
 ``train.bench``        ``train_agent_steps_per_s`` for ``acp bench``

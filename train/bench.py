@@ -14,8 +14,10 @@ train_vecenv_agent_steps_per_s         1/s     the VecEnv adapter alone (random 
 =====================================  ======  ===================================================
 
 How it is measured: one rollout + update as warm-up (off the clock), then ``learn`` over
-``n_rollouts`` rollouts timed with ``time.perf_counter``; torch on ``torch_threads`` threads
-as in training. The target of the issue: ``train_agent_steps_per_s`` >= 3000 on 2 cores.
+``n_rollouts`` iterations (rollout + update), each timed with ``time.perf_counter``; the
+median iteration is reported (robust to other load on a shared machine); torch runs on
+``torch_threads`` threads as in training. The target of the issue:
+``train_agent_steps_per_s`` >= 3000 on 2 cores.
 """
 
 from __future__ import annotations
@@ -61,16 +63,19 @@ def measure(
             model = build_model(cfg, _normalize(cfg, venv))
             model.learn(rollout)  # warm-up
             timing = TimingCallback()
-            t0 = time.perf_counter()
             model.learn(n_rollouts * rollout, callback=timing, reset_num_timesteps=False)
-            learn_s = time.perf_counter() - t0
             env_rate = _vecenv_rate(venv, cfg.n_slots, steps=max(10, rollout // cfg.n_slots // 4))
         finally:
             venv.close()
+    rollout_s, update_s, steps = (
+        np.array(x, dtype=float) for x in zip(*timing.iterations, strict=True)
+    )
+    median = int(np.argsort(rollout_s + update_s)[len(steps) // 2])
+    total = rollout_s[median] + update_s[median]
     return {
-        "agent_steps_per_s": n_rollouts * rollout / learn_s,
-        "rollout_agent_steps_per_s": timing.rollout_steps / timing.rollout_s,
-        "update_fraction": timing.update_s / learn_s,
+        "agent_steps_per_s": float(steps[median] / total),
+        "rollout_agent_steps_per_s": float(steps[median] / rollout_s[median]),
+        "update_fraction": float(update_s[median] / total),
         "vecenv_agent_steps_per_s": env_rate,
         "copies": cfg.env.copies,
         "slots": cfg.n_slots,
@@ -94,7 +99,7 @@ def run(quick: bool) -> list[dict[str, Any]]:
     """The ``train`` suite of ``acp bench`` (entry point ``acp_env.benchmarks``)."""
     out = []
     for workers in WORKERS:
-        m = measure(workers, n_rollouts=1 if quick else 3, n_steps=16 if quick else None)
+        m = measure(workers, n_rollouts=1 if quick else 5, n_steps=16 if quick else None)
         params = {
             "scenario": "two_rooms",
             "algorithm": "ppo",

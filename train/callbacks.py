@@ -8,6 +8,7 @@ checkpoint resumes without losing or repeating a step.
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -30,6 +31,7 @@ class ProgressBarCallback(BaseCallback):
         self.bar: tqdm[Any] | None = None
 
     def _on_training_start(self) -> None:
+        interactive = sys.stderr.isatty()  # a log file gets a line every 30 s, not every 0.1 s
         self.bar = tqdm(
             total=self.total_steps,
             initial=self.num_timesteps,
@@ -37,6 +39,7 @@ class ProgressBarCallback(BaseCallback):
             unit_scale=True,
             dynamic_ncols=True,
             smoothing=0.05,
+            mininterval=0.5 if interactive else 30.0,
         )
 
     def _on_step(self) -> bool:
@@ -119,34 +122,44 @@ class PeriodicCallback(BaseCallback):
 
 
 class TimingCallback(BaseCallback):
-    """Wall time spent collecting rollouts (env + forward) and between them (the updates)."""
+    """Wall time of each iteration: collecting the rollout (env steps + forward passes) and
+    what follows it until the next rollout (the update).
+
+    ``iterations`` holds ``(rollout_s, update_s, agent_steps)`` per completed iteration.
+    """
 
     def __init__(self) -> None:
         super().__init__()
-        self.rollout_s = 0.0
-        self.update_s = 0.0
-        self.rollout_steps = 0
-        self._mark: float | None = None
-        self._start_steps = 0
+        self.iterations: list[tuple[float, float, int]] = []
+        self._start: float | None = None
+        self._end: float | None = None
+        self._steps = 0
+
+    @property
+    def rollout_s(self) -> float:
+        return sum(r for r, _, _ in self.iterations)
+
+    @property
+    def update_s(self) -> float:
+        return sum(u for _, u, _ in self.iterations)
+
+    def _close_iteration(self, now: float) -> None:
+        if self._start is not None and self._end is not None:
+            self.iterations.append((self._end - self._start, now - self._end, self._steps))
+        self._start = self._end = None
 
     def _on_rollout_start(self) -> None:
         now = time.perf_counter()
-        if self._mark is not None:
-            self.update_s += now - self._mark
-        self._mark = now
-        self._start_steps = self.num_timesteps
+        self._close_iteration(now)
+        self._start = now
+        self._steps = self.num_timesteps
 
     def _on_rollout_end(self) -> None:
-        now = time.perf_counter()
-        if self._mark is not None:
-            self.rollout_s += now - self._mark
-        self.rollout_steps += self.num_timesteps - self._start_steps
-        self._mark = now
+        self._end = time.perf_counter()
+        self._steps = self.num_timesteps - self._steps
 
     def _on_training_end(self) -> None:
-        if self._mark is not None:
-            self.update_s += time.perf_counter() - self._mark
-            self._mark = None
+        self._close_iteration(time.perf_counter())
 
     def _on_step(self) -> bool:
         return True

@@ -117,9 +117,9 @@ class PolicyConfig(_Frozen):
     """The network: SB3 ``MultiInputPolicy`` with a feature extractor and MLP heads."""
 
     extractor: Literal["belief_cnn", "combined"] = "belief_cnn"  # combined: SB3's (flattens)
-    channels: tuple[int, int] = (8, 16)  # BeliefCNN conv channels
+    channels: tuple[int, int] = (6, 12)  # BeliefCNN conv channels
     pool: tuple[int, int] = (4, 8)  # BeliefCNN pooled grid (rows, cols)
-    features_dim: int = Field(default=128, ge=1, le=4096)  # BeliefCNN belief branch width
+    features_dim: int = Field(default=64, ge=1, le=4096)  # BeliefCNN belief branch width
     state_features: int = Field(default=32, ge=1, le=1024)  # BeliefCNN state branch width
     net_arch: list[int] = Field(default_factory=lambda: [64, 64])  # pi and vf (or qf) layers
     activation: Literal["tanh", "relu"] = "tanh"
@@ -142,8 +142,8 @@ class PPOConfig(_Frozen):
 
     learning_rate: float = Field(default=3e-4, gt=0.0, le=1.0)
     n_steps: int = Field(default=128, ge=1, le=100_000)  # rollout = n_steps x slots samples
-    batch_size: int = Field(default=512, ge=2, le=1_000_000)
-    n_epochs: int = Field(default=4, ge=1, le=100)
+    batch_size: int = Field(default=1024, ge=2, le=1_000_000)
+    n_epochs: int = Field(default=2, ge=1, le=100)
     gamma: float = Field(default=0.99, gt=0.0, le=1.0)
     gae_lambda: float = Field(default=0.95, ge=0.0, le=1.0)
     clip_range: float = Field(default=0.2, gt=0.0, le=10.0)

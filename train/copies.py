@@ -2,7 +2,8 @@
 
 :class:`EnvCopies` holds K copies of a team env (built from a picklable :class:`TeamSpec`) and
 speaks in slot arrays: slot ``k·m + i`` is learning robot i of copy k. :func:`worker` serves one
-:class:`EnvCopies` over a pipe in a worker process. Nothing here imports torch or
+:class:`EnvCopies` over a pipe in a worker process, with the observations in
+:class:`SharedObservations`. Nothing here imports torch or
 stable-baselines3, so a worker process costs what the env costs.
 
 Shapes (n = K·m slots): observations ``{"belief": (n, C, H, W), "state": (n, 8)}`` float32;
@@ -11,6 +12,8 @@ actions ``(n, 2)`` float32; rewards ``(n,)`` float32; dones ``(n,)`` bool; infos
 
 from __future__ import annotations
 
+import math
+import signal
 import traceback
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -25,7 +28,7 @@ from pettingzoo import ParallelEnv
 from acp_env.config import ScenarioConfig
 from train.wrappers import make_team_env, rename_episode_info
 
-__all__ = ["EnvCopies", "TeamSpec", "worker"]
+__all__ = ["EnvCopies", "SharedObservations", "TeamSpec", "worker"]
 
 SlotObs = dict[str, NDArray[np.float32]]
 
@@ -155,32 +158,70 @@ class EnvCopies:
             env.close()
 
 
-def worker(remote: Connection, parent: Connection, spec: TeamSpec, n_copies: int) -> None:
+class SharedObservations:
+    """Slot observation arrays in shared memory: workers write their slots, the main process
+    reads all of them, so the ~25 kB rasters per slot never go through a pipe.
+
+    Made in the main process before the workers start and passed to them as a process argument
+    (``multiprocessing`` ``RawArray``: no locks, no resource tracker).
+    """
+
+    def __init__(self, ctx: Any, space: spaces.Dict, n_slots: int) -> None:
+        self.n_slots = n_slots
+        self.layout = {
+            key: (tuple(box.shape or ()), np.dtype(box.dtype)) for key, box in space.spaces.items()
+        }
+        self.raw = {
+            key: ctx.RawArray("b", n_slots * math.prod(shape) * dtype.itemsize)
+            for key, (shape, dtype) in self.layout.items()
+        }
+
+    def arrays(self) -> SlotObs:
+        """Numpy views of the shared buffers, ``{key: (n_slots, *shape)}``."""
+        return {
+            key: np.frombuffer(self.raw[key], dtype).reshape(self.n_slots, *shape)
+            for key, (shape, dtype) in self.layout.items()
+        }
+
+
+def worker(
+    remote: Connection,
+    parent: Connection,
+    spec: TeamSpec,
+    n_copies: int,
+    shared: SharedObservations,
+    first_slot: int,
+) -> None:
     """Serve ``(command, args)`` requests on ``remote`` with one :class:`EnvCopies`.
 
-    Every reply is ``(ok, result)``; an exception is sent back (``ok = False``) instead of
-    killing the worker, so the main process raises it and nothing hangs.
+    ``reset`` and ``step`` write their observations into ``shared`` (slots from ``first_slot``)
+    and reply ``None`` in their place. Every reply is ``(ok, result)``; an exception is sent back
+    (``ok = False``) instead of killing the worker, so the main process raises it and nothing
+    hangs.
     """
     parent.close()
-    copies: EnvCopies | None = None
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
+    copies = None
+    views = shared.arrays()
     while True:
         try:
             command, args = remote.recv()
         except EOFError:  # the main process went away
             break
         try:
-            if command == "init":
-                copies = EnvCopies(spec, n_copies)
-                result: Any = copies.spaces()
-            elif command == "close":
+            if command == "close":
                 if copies is not None:
                     copies.close()
                 remote.send((True, None))
                 break
-            elif copies is None:
-                raise RuntimeError(f"command {command!r} before 'init'")
-            else:
-                result = getattr(copies, command)(*args)
+            if copies is None:
+                copies = EnvCopies(spec, n_copies)
+            result: Any = getattr(copies, command)(*args)
+            if command in ("reset", "step"):
+                obs = result[0]
+                for key, view in views.items():
+                    view[first_slot : first_slot + len(obs[key])] = obs[key]
+                result = (None, *result[1:])
             remote.send((True, result))
         except Exception as exc:  # reported to the main process, which raises it
             try:

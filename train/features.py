@@ -6,11 +6,13 @@ float32. So: two 3x3 convolutions with stride 2 over the belief raster, adaptive
 to a fixed ``pool`` grid (the same network runs on any map size), a linear layer, and a small
 MLP on the state vector; the two are concatenated.
 
-Speed (this is most of a PPO update's cost on CPU): the raster is fed in channels-last memory
-format, about 30 % faster than NCHW on one core here; the default (8, 16) channels cost about
-45 µs per sample for a forward + backward pass (one thread, batch 256), (16, 32) about 85 µs.
-Torch should run on one thread for these tiny batches: an OpenMP pool whose second thread
-competes with env workers for a core was 100x slower here (``train.trainer`` sets it).
+Speed (this network is most of a PPO update's cost on CPU, and the update half of the training
+time): the raster is fed in channels-last memory format, about 30 % faster than NCHW on one
+core here. PPO on two_rooms (2 epochs, batch 1024, in-process, one thread) measured 2,800-3,200
+agent-steps/s with the default (6, 12) channels and 64-wide belief branch, ~2,850 with (8, 16)
+and 128, ~3,450 with (4, 8) and 64. Torch should run on one thread for these tiny batches: a
+second OpenMP thread competing with other processes for a core was up to 100x slower here
+(``train.trainer`` and ``train.policy`` set it for their duration only).
 
 Shapes: ``belief`` (B, C, H, W) float32 in [0, 1] (C = 4, or 5 with the allocation channel);
 ``state`` (B, 8) float32 in [-1, 1]; output (B, features_dim + state_features).
@@ -41,9 +43,9 @@ class BeliefCNN(BaseFeaturesExtractor):
     def __init__(
         self,
         observation_space: spaces.Dict,
-        channels: tuple[int, int] = (8, 16),
+        channels: tuple[int, int] = (6, 12),
         pool: tuple[int, int] = (4, 8),
-        features_dim: int = 128,
+        features_dim: int = 64,
         state_features: int = 32,
     ) -> None:
         belief, state = observation_space["belief"], observation_space["state"]

@@ -17,12 +17,12 @@ Determinism: SB3 is seeded through its ``seed`` argument (which also seeds env c
 (restored afterwards). The same config gives bit-identical weights, with or without worker
 processes. A resumed run continues from the last checkpoint's ``num_timesteps`` (no step lost or
 repeated) and reseeds with ``seed + num_timesteps``, so it is reproducible too, but it is not
-bit-identical to an uninterrupted run (env episodes restart at the resume point).
+bit-identical to an uninterrupted run (env episodes restart at the resume point). SAC's replay
+buffer is not checkpointed (it is ~1 GB at the default size): a resumed SAC run refills it.
 """
 
 from __future__ import annotations
 
-import csv
 import math
 import shutil
 import time
@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
@@ -38,9 +37,6 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from torch import nn
 
-import acp_env
-from acp_env.policies import make_policy
-from acp_env.rollout import run_episode
 from train.callbacks import (
     EpisodeMetricsCallback,
     PeriodicCallback,
@@ -49,32 +45,20 @@ from train.callbacks import (
 )
 from train.config import TrainConfig
 from train.copies import TeamSpec
+from train.evaluation import Evaluator
 from train.features import BeliefCNN
 from train.policy import (
     MODEL_FILE,
     NORMALIZER_FILE,
-    SB3Policy,
     load_model,
     torch_threads,
     write_policy_file,
 )
 from train.vec_env import SharedPolicyVecEnv, SubprocSharedPolicyVecEnv
 
-__all__ = ["TrainResult", "build_model", "evaluate", "latest_checkpoint", "make_vec_env", "train"]
+__all__ = ["TrainResult", "build_model", "latest_checkpoint", "make_vec_env", "train"]
 
 CONFIG_FILE = "config.yaml"
-EVAL_FILE = "eval.csv"
-EVAL_COLUMNS = [
-    "num_timesteps",
-    "method",
-    "seed",
-    "team_return",
-    "completion_time_s",
-    "final_accessible_mass",
-    "collisions",
-    "steps",
-    "wall_time_s",
-]
 # fields a resumed run may change: they do not change what is learned
 RESUMABLE_CHANGES = {"total_steps", "eval", "checkpoint", "progress_bar", "description"}
 
@@ -169,7 +153,8 @@ def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
 
 def _write_model(model: BaseAlgorithm, config: TrainConfig, folder: Path) -> None:
     """Write model.zip, vecnormalize.pkl and policy.json into the existing ``folder``."""
-    model.save(folder / MODEL_FILE)
+    # the last observation batch (~1.6 MB on two_rooms) is not needed: a resumed run resets
+    model.save(folder / MODEL_FILE, exclude=["_last_obs", "_last_original_obs"])
     normalizer = model.get_vec_normalize_env()
     if normalizer is not None:
         normalizer.save(str(folder / NORMALIZER_FILE))
@@ -187,7 +172,7 @@ def _write_model(model: BaseAlgorithm, config: TrainConfig, folder: Path) -> Non
         scenario=env.scenario,
         scenario_overrides=env.overrides,
         train_config=config.name,
-        seed=config.seed,
+        train_seed=config.seed,
     )
 
 
@@ -239,125 +224,6 @@ def _prune(out_dir: Path, keep: int) -> None:
     )
     for old in folders[:-keep]:
         shutil.rmtree(old)
-
-
-# ---------------------------------------------------------------------- evaluation
-
-
-def evaluate(policy_factory: Any, config: TrainConfig, method: str) -> list[dict[str, Any]]:
-    """Run ``config.eval.episodes`` episodes on the held-out seeds; one metrics row each.
-
-    ``policy_factory(env)`` builds the policy for a fresh env of the training scenario.
-    """
-    env = acp_env.parallel_env(config.env.scenario_config)
-    policy = policy_factory(env)
-    rows = []
-    for k in range(config.eval.episodes):
-        seed = config.eval.first_seed + k
-        m = run_episode(env, policy, seed=seed).metrics
-        rows.append(
-            {
-                "method": method,
-                "seed": seed,
-                "team_return": m["team_return"],
-                "completion_time_s": m["completion_time_s"],
-                "final_accessible_mass": m["final_accessible_mass"],
-                "collisions": m["collisions_robot_robot"] + m["collisions_robot_wall"],
-                "steps": m["steps"],
-                "wall_time_s": m["wall_time_s"],
-            }
-        )
-    env.close()
-    return rows
-
-
-def _summary(rows: list[dict[str, Any]]) -> dict[str, float]:
-    times = np.array([r["completion_time_s"] for r in rows], dtype=float)
-    done = np.isfinite(times)
-    out = {
-        "team_return": float(np.mean([r["team_return"] for r in rows])),
-        "completed_frac": float(done.mean()),
-        "final_accessible_mass": float(np.mean([r["final_accessible_mass"] for r in rows])),
-        "collisions": float(np.mean([r["collisions"] for r in rows])),
-    }
-    if done.any():
-        out["completion_time_s"] = float(times[done].mean())
-    return out
-
-
-class _Evaluator:
-    """Evaluates the model in training (and, once, the scripted reference) and logs both."""
-
-    def __init__(self, config: TrainConfig, model: BaseAlgorithm, out_dir: Path) -> None:
-        self.config = config
-        self.model = model
-        self.path = out_dir / EVAL_FILE
-        self.reference = self._saved_reference()
-        self.last: dict[str, float] = {}
-
-    def _saved_reference(self) -> list[dict[str, Any]] | None:
-        """The reference's rows of an earlier session of this run (it is deterministic)."""
-        name, seeds = self.config.eval.reference, self._seeds()
-        if name is None or not self.path.is_file():
-            return None
-        with self.path.open(newline="", encoding="utf-8") as f:
-            rows = [r for r in csv.DictReader(f) if r["method"] == name]
-        by_seed = {int(r["seed"]): r for r in rows}
-        if any(s not in by_seed for s in seeds):
-            return None
-        return [
-            {
-                k: (v if k == "method" else float(v))
-                for k, v in by_seed[s].items()
-                if k != "num_timesteps"
-            }
-            for s in seeds
-        ]
-
-    def _seeds(self) -> list[int]:
-        return [self.config.eval.first_seed + k for k in range(self.config.eval.episodes)]
-
-    def __call__(self, num_timesteps: int) -> None:
-        cfg, env = self.config, self.config.env
-        normalizer = self.model.get_vec_normalize_env() if cfg.normalize.obs else None
-
-        def learned(e: Any) -> SB3Policy:
-            return SB3Policy(
-                e,
-                self.model,
-                controlled=env.controlled,
-                teammates=env.teammates,
-                teammate_options=env.teammate_options,
-                normalizer=normalizer,
-                allocation_channel=env.allocation_channel,
-                allocation_variant=env.allocation_variant,
-                deterministic=cfg.eval.deterministic,
-                torch_threads=None,
-            )
-
-        rows = evaluate(learned, cfg, "sb3")
-        if cfg.eval.reference is not None and self.reference is None:
-            name, options = cfg.eval.reference, cfg.eval.reference_options
-            self.reference = evaluate(lambda e: make_policy(name, e, **options), cfg, name)
-            rows += self.reference
-        self._write(num_timesteps, rows)
-        logger = self.model.logger
-        self.last = _summary([r for r in rows if r["method"] == "sb3"])
-        for key, value in self.last.items():
-            logger.record(f"eval/{key}", value)
-        if self.reference is not None:
-            for key, value in _summary(self.reference).items():
-                logger.record(f"eval_reference/{key}", value)
-        logger.dump(num_timesteps)
-
-    def _write(self, num_timesteps: int, rows: list[dict[str, Any]]) -> None:
-        new = not self.path.is_file()
-        with self.path.open("a", newline="", encoding="utf-8") as f:
-            writer = csv.DictWriter(f, EVAL_COLUMNS)
-            if new:
-                writer.writeheader()
-            for row in rows:
-                writer.writerow({"num_timesteps": num_timesteps, **row})
 
 
 # ---------------------------------------------------------------------- the run
@@ -432,7 +298,7 @@ def _start(config: TrainConfig, venv: VecEnv, checkpoint: Path | None) -> BaseAl
 
 def _learn(config: TrainConfig, model: BaseAlgorithm, out: Path, start: float) -> TrainResult:
     model.set_logger(configure(str(out / "tb"), ["tensorboard"]))
-    evaluator = _Evaluator(config, model, out)
+    evaluator = Evaluator(config, model, out)
     timing = TimingCallback()
     callbacks: list[BaseCallback] = [timing, EpisodeMetricsCallback(_n_agents(model))]
     if config.checkpoint.every:

@@ -5,7 +5,8 @@
 ``k·m + i`` is robot i of copy k. One SB3 policy acts for every slot (parameter sharing); every
 slot receives the team reward. ``SubprocSharedPolicyVecEnv(spec, n_copies, n_workers)`` is the
 same with the copies split over worker processes (copies ``[0, K/W)`` in worker 0, ...), to use
-more cores; both give identical results for the same seeds.
+more cores: observations come back through shared memory, the rest (rewards, dones, infos)
+through pipes. Both give identical results for the same seeds.
 
 Why not SuperSuit (``pettingzoo_env_to_vec_env_v1`` + ``concat_vec_envs_v1``): with SuperSuit
 3.11 and SB3 2.9, ``PPO(..., seed=0)`` raises ``AttributeError: 'ConcatVecEnv' object has no
@@ -43,7 +44,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvStepReturn,
 )
 
-from train.copies import EnvCopies, TeamSpec, worker
+from train.copies import EnvCopies, SharedObservations, TeamSpec, worker
 
 __all__ = ["SharedPolicyVecEnv", "SubprocSharedPolicyVecEnv", "TeamSpec"]
 
@@ -71,6 +72,10 @@ class SharedPolicyVecEnv(VecEnv):
         """Run ``command(*args)`` on every chunk's :class:`EnvCopies`, results in chunk order."""
         return [getattr(self._copies, command)(*per_chunk[0])]
 
+    def _observations(self, results: list[Any]) -> dict[str, np.ndarray]:
+        """The slot observations of ``reset``/``step`` results (one per chunk)."""
+        return _concat([r[0] for r in results])
+
     # ---------------------------------------------------------------- VecEnv API
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
@@ -89,7 +94,7 @@ class SharedPolicyVecEnv(VecEnv):
         self.reset_infos = [info for _, infos in results for info in infos]
         self._reset_seeds()
         self._reset_options()
-        return _concat([obs for obs, _ in results])
+        return self._observations(results)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
@@ -111,7 +116,7 @@ class SharedPolicyVecEnv(VecEnv):
             for slot, info in reset_infos:
                 self.reset_infos[chunk.start * m + slot] = info
         return (
-            _concat([r[0] for r in results]),
+            self._observations(results),
             np.concatenate([r[1] for r in results]),
             np.concatenate([r[2] for r in results]),
             infos,
@@ -191,23 +196,35 @@ class SubprocSharedPolicyVecEnv(SharedPolicyVecEnv):
         super().__init__(spec, n_copies)
 
     def _start_backend(self) -> None:
+        probe = EnvCopies(self.team_spec, 1)  # the spaces, to size the shared buffers
+        self._obs_space, self._act_space, self.n_agents = probe.spaces()
+        probe.close()
         ctx = mp.get_context(self.start_method)
+        self._shared = SharedObservations(ctx, self._obs_space, self.n_copies * self.n_agents)
+        self._views = self._shared.arrays()
         sizes = [len(part) for part in np.array_split(np.arange(self.n_copies), self.n_workers)]
         starts = np.cumsum([0, *sizes])
         self.chunks = [range(int(a), int(b)) for a, b in itertools.pairwise(starts)]
         self._remotes, self._processes = [], []
-        for size in sizes:
+        for chunk in self.chunks:
             remote, child = ctx.Pipe()
-            proc = ctx.Process(  # type: ignore[attr-defined]
-                target=worker, args=(child, remote, self.team_spec, size), daemon=True
+            args = (
+                child,
+                remote,
+                self.team_spec,
+                len(chunk),
+                self._shared,
+                chunk.start * self.n_agents,
             )
+            proc = ctx.Process(target=worker, args=args, daemon=True)  # type: ignore[attr-defined]
             proc.start()
             child.close()
             self._remotes.append(remote)
             self._processes.append(proc)
-        self._obs_space, self._act_space, self.n_agents = self._call(
-            "init", [() for _ in self.chunks]
-        )[0]
+
+    def _observations(self, results: list[Any]) -> dict[str, np.ndarray]:
+        # a copy: SB3 keeps the previous observation while the workers write the next one
+        return {key: view.copy() for key, view in self._views.items()}
 
     def _send(self, command: str, per_chunk: Sequence[tuple[Any, ...]]) -> None:
         for remote, args in zip(self._remotes, per_chunk, strict=True):
@@ -246,18 +263,22 @@ class SubprocSharedPolicyVecEnv(SharedPolicyVecEnv):
         return self._gather(self._receive())
 
     def close(self) -> None:
+        """Stop the workers; also after a worker failed or the user pressed Ctrl-C."""
         if self.closed:
             return
-        if self._pending:
-            self._receive()
-        try:
-            self._call("close", [() for _ in self.chunks])
-        finally:
-            for proc in self._processes:
-                proc.join(timeout=10)
-                if proc.is_alive():
-                    proc.terminate()
-            self.closed = True
+        self.closed = True
+        for remote in self._remotes:
+            try:
+                if self._pending:
+                    remote.recv()
+                remote.send(("close", ()))
+                remote.recv()
+            except (OSError, EOFError):  # the worker is gone already
+                pass
+        for proc in self._processes:
+            proc.join(timeout=10)
+            if proc.is_alive():
+                proc.terminate()
 
 
 def _concat(parts: Iterable[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:

@@ -1,22 +1,29 @@
 # PPO with parameter sharing on the paper's two_rooms scenario (V-A): all four robots learn one
 # shared policy over the shared-PF belief raster + own state (BeliefCNN), every robot gets the
 # team reward. Evaluated every 1M agent-steps against PF-DWAA on 5 held-out seeds.
-# Wall time on this 2-core machine: see the estimate in the comment on total_steps.
+#
+# Wall time on this 2-vCPU machine: PPO learns at ~2,800-3,200 agent-steps/s in-process
+# (`acp bench`, train_agent_steps_per_s), so 10M agent-steps take ~55-60 min, plus ~5 min of
+# evaluations (10 x 5 episodes of 3000 steps, ~25 s each round; PF-DWAA once, ~40 s): about an
+# hour. Measured on a 300k-step run of this file: 303k agent-steps in 236 s wall, 109 s of which
+# were the three evaluations and the PF-DWAA reference.
 name: ppo_two_rooms
-description: "PPO, 4 robots sharing one policy, two_rooms (paper V-A), about an hour on 2 cores"
+description: "PPO, 4 robots sharing one policy, two_rooms (paper V-A), about an hour on 2 vCPUs"
 algorithm: ppo
 seed: 0
-total_steps: 10_000_000      # agent-steps; see README/BENCHMARKS for the measured rate
+total_steps: 10_000_000      # agent-steps (4 per env step of a copy)
 env:
   scenario: two_rooms
   overrides: {}
   copies: 16                 # 16 copies x 4 robots = 64 slots
-  workers: 2                 # env copies in 2 worker processes (both cores)
+  workers: 0                 # in-process: on this VM worker processes were slower (the two
+                             # vCPUs give ~1-1.5 cores of throughput; see train/bench.py).
+                             # On a machine with 2 real cores try `--set env.workers=2`.
 policy:
   extractor: belief_cnn
-  channels: [8, 16]
+  channels: [6, 12]
   pool: [4, 8]
-  features_dim: 128
+  features_dim: 64
   state_features: 32
   net_arch: [64, 64]
   activation: tanh
@@ -24,8 +31,8 @@ ppo:
   learning_rate: 3.0e-4
   n_steps: 128               # per slot: rollouts of 128 x 64 = 8192 samples
   batch_size: 1024
-  n_epochs: 2                # an update pass costs ~70 us/sample on one core: 2 epochs keep
-                             # the run at >= 3000 agent-steps/s (4 epochs: ~2000)
+  n_epochs: 2                # the update is ~half the time (~70 us per sample and epoch on one
+                             # core): 2 epochs keep ~3,000 agent-steps/s (4 epochs: ~2,000)
   gamma: 0.995               # dt = 0.2 s: a 200-step (40 s) horizon
   gae_lambda: 0.95
   clip_range: 0.2
@@ -41,5 +48,5 @@ eval:
 checkpoint:
   every: 500_000
   keep: 3
-torch_threads: 1
+torch_threads: 1             # a second OpenMP thread was 2-4x slower here, not faster
 progress_bar: true

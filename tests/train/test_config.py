@@ -44,7 +44,7 @@ def test_shipped_configs_exist() -> None:
 
 def test_defaults_and_derived_fields() -> None:
     cfg = load_train_config(BASE, {"env.controlled": ["robot_1", "robot_3"]})
-    assert cfg.algorithm == "ppo" and cfg.hyperparameters.n_epochs == 4
+    assert cfg.algorithm == "ppo" and cfg.hyperparameters.n_epochs == 2
     assert cfg.env.scripted == ("robot_0", "robot_2")
     assert cfg.n_slots == 8 * 2
     sac = load_train_config(BASE, {"algorithm": "sac"})

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -11,6 +12,7 @@ import pytest
 import torch
 
 import acp_env
+from acp_env.cli import main as acp_main
 from acp_env.config import ScenarioConfig, config_dir
 from acp_env.rollout import run_episode
 from train.cli import main as train_main
@@ -100,6 +102,35 @@ def test_smoke_train_resume_load_episode(tmp_path: Path) -> None:
     again = run_episode(env, make_sb3_policy(env, model=out), seed=123)
     assert again.metrics["team_return"] == result.metrics["team_return"]
 
+    # and through `acp eval`: method sb3 beside a scripted one, on the same seed
+    experiment = tmp_path / "learned.yaml"
+    experiment.write_text(
+        "scenarios: [{name: two_rooms, overrides: {filter.n_particles: 300}}]\n"
+        f"methods: [{{name: sb3, model: '{out / 'model.zip'}'}}, {{name: random}}]\n"
+        "seeds: [123]\n"
+        "episode: {max_time: 20.0}\n"
+    )
+    runs = tmp_path / "eval"
+    assert (
+        acp_main(
+            [
+                "eval",
+                str(experiment),
+                "--out",
+                str(runs),
+                "--workers",
+                "1",
+                "--no-progress",
+                "--no-plots",
+            ]
+        )
+        == 0
+    )
+    with (runs / "episodes.csv").open() as f:
+        rows = {r["method"]: r for r in csv.DictReader(f)}
+    assert set(rows) == {"sb3", "random"} and all(r["status"] == "ok" for r in rows.values())
+    assert rows["sb3"]["steps"] == "100"
+
 
 def test_resume_refuses_a_different_config(small_scenario: ScenarioConfig, tmp_path: Path) -> None:
     raw = _tiny(small_scenario, tmp_path)
@@ -180,3 +211,30 @@ def test_acp_train_command(capsys: pytest.CaptureFixture[str]) -> None:
 
     assert acp_main(["train", "smoke", "--set", "total_steps=0"]) == 2
     assert "total_steps: Input should be greater than or equal to 1" in capsys.readouterr().err
+
+
+def test_sb3_combined_extractor(small_scenario: ScenarioConfig, tmp_path: Path) -> None:
+    raw = _tiny(small_scenario, tmp_path)
+    raw["policy"] = {"extractor": "combined", "net_arch": [8]}
+    result = train(load_train_config(raw), tmp_path / "combined")
+    model = load_model(result.model_path, "ppo")
+    assert type(model.policy.features_extractor).__name__ == "CombinedExtractor"
+    info = json.loads((tmp_path / "combined" / "policy.json").read_text())
+    assert info["train_seed"] == 5 and "seed" not in info
+
+
+def test_sac_trains_and_loads(small_scenario: ScenarioConfig, tmp_path: Path) -> None:
+    raw = _tiny(small_scenario, tmp_path)
+    del raw["ppo"]
+    raw.update(
+        algorithm="sac",
+        total_steps=96,
+        sac={"buffer_size": 200, "learning_starts": 32, "batch_size": 16},
+    )
+    result = train(load_train_config(raw), tmp_path / "sac")
+    assert result.num_timesteps == 96
+    env = acp_env.ACPParallelEnv(small_scenario)
+    policy = make_sb3_policy(env, model=result.model_path)  # algorithm from policy.json
+    assert type(policy.model).__name__ == "SAC"
+    obs, infos = env.reset(seed=0)
+    assert set(policy.act(obs, infos)) == set(env.agents)
