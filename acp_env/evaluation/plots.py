@@ -232,30 +232,46 @@ def plot_methods(groups: Sequence[Group], out: Path, params: Sequence[str] = ())
         metrics = [m for m in candidates if any(g.stats(m).n for g in members)]
         if not metrics:
             continue
-        fig = _figure(2.3 * len(metrics) + 0.6, 3.2)
-        axes = np.atleast_1d(fig.subplots(1, len(metrics)))
+        # horizontal bars: method names stay readable however many there are
+        fig = _figure(2.4 * len(metrics) + 1.8, 0.32 * len(members) + 1.2)
+        axes = np.atleast_1d(fig.subplots(1, len(metrics), sharey=True))
         colors = _colors(len(members))
         varying = [p for p in params if len({m.params[p] for m in members}) > 1]
         names = [
             g.method
             + (
-                " (" + ", ".join(f"{SHORT.get(p, p)} = {g.params[p]}" for p in varying) + ")"
-                if varying
+                " ("
+                + ", ".join(
+                    f"{SHORT.get(p, p)} = {g.params[p]}" for p in varying if g.params[p] is not None
+                )
+                + ")"
+                if any(g.params[p] is not None for p in varying)
                 else ""
             )
             for g in members
         ]
+        rows = np.arange(len(members))
         for ax, metric in zip(axes, metrics, strict=True):
             _style(ax)
             stats = [g.stats(metric) for g in members]
-            heights = [st.mean if st.n else 0.0 for st in stats]
+            widths = [st.mean if st.n else 0.0 for st in stats]
             err = np.array([_ci(st) for st in stats]).T
-            ax.bar(range(len(members)), heights, yerr=err, color=colors, capsize=3)
-            ticks = [f"{name} (n={st.n})" for name, st in zip(names, stats, strict=True)]
-            ax.set_xticks(range(len(members)), ticks, rotation=35, ha="right", fontsize=7)
-            ax.set_ylabel(_label(metric))
+            ax.barh(rows, widths, xerr=err, color=colors, capsize=2)
+            for y, st in zip(rows, stats, strict=True):  # how many episodes each bar stands on
+                ax.annotate(
+                    f"n={st.n}",
+                    (0, y),
+                    xytext=(2, 0),
+                    textcoords="offset points",
+                    va="center",
+                    fontsize=6,
+                    color="0.25",
+                )
+            ax.set_xlabel(_label(metric))
             if metric in {"success", "guards_distinct_doors"}:
-                ax.set_ylim(0, 1.05)
+                ax.set_xlim(0, 1.05)
+        axes[0].set_yticks(rows, names, fontsize=7)
+        axes[0].invert_yaxis()
         fig.suptitle(f"{scenario} ({mode}): mean ± 95 % CI", fontsize=10)
         written.append(_save(fig, out / f"methods_{safe_name(scenario)}_{mode}.png"))
     return written
@@ -304,7 +320,7 @@ def plot_traces(
         points: dict[str, list[Group]] = {}
         for g in members:
             key = ", ".join(
-                f"{SHORT.get(p, p)} = {g.params[p]}"
+                f"{SHORT.get(p, p)} = {'—' if g.params[p] is None else g.params[p]}"
                 for p in params
                 if len({m.params[p] for m in members}) > 1
             )
@@ -332,7 +348,7 @@ def plot_traces(
                         mean,
                         color=colors[g.method],
                         linewidth=1.3,
-                        label=g.method if col == 0 and row == 0 else None,
+                        label=g.method if row == 0 else None,
                     )
                     if len(traces) > 1:
                         # the 95 % CI of the mean, kept within the values observed
@@ -356,7 +372,9 @@ def plot_traces(
             continue
         axes[0, 0].set_ylabel("belief entropy [nats]")
         axes[1, 0].set_ylabel("belief mass in\nthe accessible area")
-        axes[0, 0].legend(fontsize=8, frameon=False)
+        for ax in axes[0]:  # columns can hold different methods: a legend in each
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8, frameon=False)
         fig.suptitle(f"{scenario} ({mode}): mean over episodes ± 95 % CI", fontsize=10)
         written.append(_save(fig, out / f"traces_{safe_name(scenario)}_{mode}.png"))
     return written
