@@ -78,19 +78,11 @@ def register(subparsers: Any) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m train.cli train CONFIG ...``: the ``acp train`` command on its own."""
-    from train.config import TrainConfigError
+    from acp_env.cli import dispatch
 
     parser = argparse.ArgumentParser(prog="acp")
     register(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except (TrainConfigError, ValueError, FileNotFoundError) as exc:
-        print(f"acp {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"acp {args.command}: interrupted", file=sys.stderr)
-        return 130
+    return dispatch(parser.parse_args(argv))
 
 
 if __name__ == "__main__":
