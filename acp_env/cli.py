@@ -81,10 +81,17 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from acp_env.policies import available_policies
 
     method = args.method or ("pf_dwaa" if "pf_dwaa" in available_policies() else "random")
+    options = _method_options(args.option)
+    if method == "pf_dwaa":
+        # the paper's allocation spends most robots on particles they cannot reach once the
+        # belief gathers in the closed room (REPRODUCTION.md); the demo shows the fixed planner
+        options.setdefault("reachable_only", True)
     out = None if args.no_gif else Path(args.out)
-    print(f"acp demo: {args.scenario}, method {method}, seed {args.seed}")
+    shown = ", ".join(f"{k}={v}" for k, v in options.items())
+    print(f"acp demo: {args.scenario}, method {method}" + (f" ({shown})" if shown else "")
+          + f", seed {args.seed}")
     metrics = _run_and_record(args.scenario, method, args.seed, _parse_sets(args.set),
-                              _method_options(args.option), out, args.frame_every, args.fps)
+                              options, out, args.frame_every, args.fps)
     _print_metrics(metrics)
     if out is not None:
         print(f"animation: {out}")
