@@ -74,7 +74,7 @@ class ParticleFilter:
         floorplan: FloorPlan,
         n_particles: int = 1000,
         sigma: float = 0.15,
-        rng: np.random.Generator | None = None,
+        rng: np.random.Generator | int | None = None,
         resample: Literal["always", "ess"] = "always",
         ess_threshold: float = 0.5,
     ) -> None:
@@ -89,7 +89,13 @@ class ParticleFilter:
         self.ess_threshold = ess_threshold
         self.last_collapse: str | None = None  # None | "reinit" | "skip"
         self.n_collapses = 0
-        rng = rng if rng is not None else np.random.default_rng()
+        if rng is None:
+            raise ValueError(
+                "ParticleFilter needs rng: a numpy Generator or an int seed for the "
+                "initial particles (there is no hidden or unseeded generator)"
+            )
+        if not isinstance(rng, np.random.Generator):
+            rng = np.random.default_rng(rng)
         self.positions: FloatArray = floorplan.sample_free(self.n_particles, rng)
         self._store_uniform()
         self._rects = floorplan.free_rect_index(self.positions)  # free rectangle per particle

@@ -430,3 +430,11 @@ def test_filter_invariants_hold_for_any_readings(
         pf.resample(rng)
         assert small_floorplan.is_valid(pf.positions).all()
         assert pf.positions.shape == (200, 2)
+
+
+def test_the_filter_needs_an_explicit_generator_or_seed(small_floorplan: FloorPlan) -> None:
+    with pytest.raises(ValueError, match="needs rng"):
+        ParticleFilter(small_floorplan, n_particles=10)
+    a = ParticleFilter(small_floorplan, n_particles=10, rng=7)
+    b = ParticleFilter(small_floorplan, n_particles=10, rng=np.random.default_rng(7))
+    np.testing.assert_array_equal(a.positions, b.positions)
