@@ -202,7 +202,13 @@ def plot_sweep(
             ax.set_ylabel(_label(metric))
             if all(float(v).is_integer() for v in xs_all):
                 ax.set_xticks([float(v) for v in xs_all])
-        axes[0].legend(fontsize=8, frameon=False)
+        # one legend for the figure: a panel may lack methods with no data for its metric
+        handles: dict[str, Any] = {}
+        for ax in axes:
+            for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+                handles.setdefault(label, handle)
+        if handles:
+            axes[0].legend(list(handles.values()), list(handles), fontsize=8, frameon=False)
         fig.suptitle(f"{scenario} ({mode}): mean ± 95 % CI", fontsize=10)
         name = f"{main.removesuffix('_s').removesuffix('_m')}_vs_{SLUG.get(x, safe_name(x))}"
         written.append(_save(fig, out / f"{name}_{safe_name(scenario)}_{mode}.png"))
