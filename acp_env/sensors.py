@@ -46,10 +46,21 @@ class RFIDSensor:
         d = np.asarray(distances, dtype=np.float64)
         return np.where(d < self.max_range, 0.5 * erfc((d - self.r50) * self._scale), 0.0)
 
-    def _visible(self, robot_xy: FloatArray, points: FloatArray) -> NDArray[np.bool_]:
+    def line_of_sight(self, starts: FloatArray, ends: FloatArray) -> NDArray[np.bool_]:
+        """(n,) True where no wall stands between ``starts`` and ``ends`` (n, 2) [m].
+
+        A pair inside one free rectangle sees each other (rectangles are convex); only the other
+        pairs are sampled along the segment.
+        """
         assert self.floorplan is not None
-        starts = np.broadcast_to(robot_xy, points.shape)
-        return self.floorplan.segments_free(starts, points, spacing=0.1)
+        fp = self.floorplan
+        a, b = fp.free_rect_index(starts), fp.free_rect_index(ends)
+        same = (a == b) & (a >= 0)
+        ok = (a >= 0) & (b >= 0)
+        return fp.inner_free(starts, ends, ok, spacing=0.1, same_rect=same)
+
+    def _visible(self, robot_xy: FloatArray, points: FloatArray) -> NDArray[np.bool_]:
+        return self.line_of_sight(np.broadcast_to(robot_xy, points.shape), points)
 
     def detection_probability(self, robot_xy: FloatArray, points: FloatArray) -> FloatArray:
         """P(z=True | target at each point) for a reader at ``robot_xy`` (2,); points (N, 2) [m].
@@ -146,10 +157,7 @@ class RFIDSensor:
         robot, point = np.nonzero(d2 < r2)
         p_det = 0.5 * erfc((np.sqrt(d2[robot, point]) - self.r50) * self._scale)
         if self.occlusion and len(point):
-            assert self.floorplan is not None
-            p_det = p_det * self.floorplan.segments_free(
-                robot_xy[robot], points[point], spacing=0.1
-            )
+            p_det = p_det * self.line_of_sight(robot_xy[robot], points[point])
         p_true = self.fp + (1.0 - self.fp - self.fn) * p_det
         z = np.asarray(readings, dtype=bool)
         positive = z[robot]
