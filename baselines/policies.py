@@ -79,6 +79,7 @@ class ScriptedPolicy:
         self.stuck_time_s = stuck_time_s
         self.n_robots = self.env.n_robots
         self.agents = list(self.env.possible_agents)
+        self._index = {agent: i for i, agent in enumerate(self.agents)}
         self._seed = seed
         self.reset(seed)
 
@@ -112,12 +113,11 @@ class ScriptedPolicy:
                     self._timed_plan(i, positions)
         if env.render_mode is not None:
             self._annotate()
-        return {
-            agent: self.followers[self.agents.index(agent)]
-            .command(positions[self.agents.index(agent)], env.dt)
-            .astype(np.float32)
-            for agent in observations
-        }
+        actions = {}
+        for agent in observations:
+            i = self._index[agent]
+            actions[agent] = self.followers[i].command(positions[i], env.dt).astype(np.float32)
+        return actions
 
     def metrics(self) -> dict[str, Any]:
         """Policy-side episode metrics (merged into the evaluation row)."""
