@@ -26,6 +26,8 @@ SHIPPED = {
     "corridor",
     "all_baselines",
     "dwaa_overlap",
+    "two_rooms_methods",
+    "learned_two_rooms",
 }
 
 MINIMAL = """\
@@ -170,7 +172,7 @@ def test_unknown_shipped_experiment(capsys: pytest.CaptureFixture, tmp_path: Pat
 def test_every_shipped_experiment_loads_and_expands() -> None:
     assert set(list_experiments()) >= SHIPPED
     registered = set(available_policies())
-    for name in SHIPPED:
+    for name in list_experiments():
         config, base, _ = load_experiment(name)
         specs = expand(config, base)
         assert specs, name
