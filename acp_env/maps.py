@@ -239,6 +239,17 @@ class FloorPlan:
         self.valid = self.is_valid(centres).reshape(rows, cols)
         self.accessible = self.is_accessible(centres).reshape(rows, cols)
         self.clearance = (ndimage.distance_transform_edt(self.accessible) * cs).astype(np.float32)
+        # one floor plan is shared by every env on the same map: its rasters are read-only
+        for raster in (
+            self.valid,
+            self.accessible,
+            self.clearance,
+            self._cell_label,
+            self._cell_ids,
+            self._free_bounds,
+            self._free_accessible,
+        ):
+            raster.flags.writeable = False
         self.accessible_area = float(
             sum(r.area for r, ok in zip(self.free_rects, self._free_accessible, strict=True) if ok)
         )

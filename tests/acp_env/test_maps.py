@@ -332,3 +332,12 @@ def test_shipped_maps(name: str) -> None:
         assert sorted(fp.room_of(ends).tolist()) == sorted([door.a, door.b])
         assert fp.is_valid(centre[None]).all()
         assert fp.segments_free(ends[:1] - 0.5 * across, ends[1:] + 0.5 * across).tolist() == [True]
+
+
+def test_shared_floorplan_rasters_are_read_only() -> None:
+    a = acp_env.parallel_env("two_rooms").unwrapped.floorplan
+    b = acp_env.parallel_env("two_rooms", **{"robots.count": 2}).unwrapped.floorplan
+    assert a is b  # envs on the same map share one floor plan
+    for raster in (a.valid, a.accessible, a.clearance):
+        with pytest.raises(ValueError, match="read-only"):
+            raster[0, 0] = 1
