@@ -44,6 +44,7 @@ __all__ = [
     "format_validation_error",
     "list_scenarios",
     "load_scenario",
+    "read_config_file",
 ]
 
 
@@ -329,6 +330,37 @@ def format_validation_error(
     return "\n".join(lines)
 
 
+def read_config_file(
+    source: str | Path, folder: str, kind: str, error: type[ValueError]
+) -> tuple[Path, str, Mapping[str, Any]]:
+    """Find a config by shipped name (``configs/<folder>/<name>.yaml``) or ``.yaml`` path and
+    parse it; returns ``(path, text, data)``. Every failure is an ``error`` naming the file:
+    an unknown name (listing the shipped ones), a missing file, bad YAML, not a mapping.
+    ``kind`` names the config in messages ("scenario", "experiment", "train config").
+    """
+    path = Path(source)
+    if path.suffix not in {".yaml", ".yml"}:
+        path = config_dir() / folder / f"{source}.yaml"
+        if not path.is_file():
+            shipped = sorted(p.stem for p in (config_dir() / folder).glob("*.yaml"))
+            raise error(
+                f"unknown {kind} '{source}': shipped {kind}s are {shipped}, or give a "
+                "path to a .yaml file"
+            )
+    elif not path.is_file():
+        raise error(f"{kind} file not found: {path}")
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise error(f"{kind} file {path} is not valid YAML: {exc}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise error(f"{kind} file {path} must hold a mapping of blocks, got {type(data).__name__}")
+    return path, text, data
+
+
 def load_scenario(
     scenario: str | Path | Mapping[str, Any] | ScenarioConfig,
     overrides: Mapping[str, Any] | None = None,
@@ -346,24 +378,7 @@ def load_scenario(
     elif isinstance(scenario, Mapping):
         data, label = scenario, "scenario"
     else:
-        path = Path(scenario)
-        if path.suffix not in {".yaml", ".yml"}:
-            path = config_dir() / "scenarios" / f"{scenario}.yaml"
-            if not path.is_file():
-                raise ScenarioError(
-                    f"unknown scenario '{scenario}': shipped scenarios are "
-                    f"{list_scenarios()}, or give a path to a .yaml file"
-                )
-        elif not path.is_file():
-            raise ScenarioError(f"scenario file not found: {path}")
-        try:
-            data = yaml.safe_load(path.read_text()) or {}
-        except yaml.YAMLError as exc:
-            raise ScenarioError(f"scenario file {path} is not valid YAML: {exc}") from None
-        if not isinstance(data, Mapping):
-            raise ScenarioError(
-                f"scenario file {path} must hold a mapping of blocks, got {type(data).__name__}"
-            )
+        path, _, data = read_config_file(scenario, "scenarios", "scenario", ScenarioError)
         label = f"scenario '{data.get('name', path.stem)}'"
     raw = apply_overrides(data, overrides)
     try:

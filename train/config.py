@@ -20,7 +20,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from acp_env.config import (
@@ -30,6 +29,7 @@ from acp_env.config import (
     config_dir,
     format_validation_error,
     load_scenario,
+    read_config_file,
 )
 from acp_env.policies import available_policies
 
@@ -267,22 +267,10 @@ def load_train_config(
         data: Any = source
         label = "train config"
     else:
-        path = Path(source)
-        if path.suffix not in {".yaml", ".yml"}:
-            path = config_dir() / "train" / f"{source}.yaml"
-            if not path.is_file():
-                raise TrainConfigError(
-                    f"unknown train config '{source}': shipped configs are "
-                    f"{list_train_configs()}, or give a path to a .yaml file"
-                )
-        elif not path.is_file():
-            raise TrainConfigError(f"train config file not found: {path}")
         try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-        except yaml.YAMLError as exc:
-            raise TrainConfigError(
-                _one_line(f"train config {path} is not valid YAML: {exc}")
-            ) from None
+            path, _, data = read_config_file(source, "train", "train config", TrainConfigError)
+        except TrainConfigError as exc:  # one line, as every train config error
+            raise TrainConfigError(_one_line(str(exc))) from None
         label = f"train config '{path.stem}'"
     if not isinstance(data, Mapping):
         raise TrainConfigError(f"{label} must hold a mapping, got {type(data).__name__}")

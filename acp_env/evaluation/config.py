@@ -64,7 +64,7 @@ from pydantic import (
     model_validator,
 )
 
-from acp_env.config import ScenarioConfig, format_validation_error
+from acp_env.config import ScenarioConfig, format_validation_error, read_config_file
 
 __all__ = [
     "SCENARIO_BLOCKS",
@@ -352,28 +352,8 @@ def load_experiment(source: str | Path | Mapping[str, Any]) -> LoadedExperiment:
         base, label = Path.cwd(), "experiment"
         text = yaml.safe_dump(data, sort_keys=False)
     else:
-        path = Path(source)
-        if path.suffix not in {".yaml", ".yml"}:
-            shipped = experiment_dir() / f"{source}.yaml"
-            if not shipped.is_file():
-                raise ExperimentError(
-                    f"unknown experiment '{source}': give a path to a .yaml "
-                    f"file or a shipped name {list_experiments()}"
-                )
-            path = shipped
-        if not path.is_file():
-            raise ExperimentError(f"experiment file not found: {path}")
-        text = path.read_text(encoding="utf-8")
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ExperimentError(f"experiment file {path} is not valid YAML: {exc}") from None
-        if not isinstance(data, Mapping):
-            raise ExperimentError(
-                f"experiment file {path} must hold a mapping with scenarios, "
-                f"methods and seeds; got {type(data).__name__}"
-            )
-        data = dict(data)
+        path, text, raw = read_config_file(source, "experiments", "experiment", ExperimentError)
+        data = dict(raw)
         data.setdefault("name", path.stem)
         base, label = path.resolve().parent, f"experiment '{data['name']}'"
     try:
