@@ -90,24 +90,25 @@ SCENARIO_BLOCKS: frozenset[str] = frozenset(
 )
 """Top-level scenario blocks: a dotted grid key starting with one of these is a scenario path."""
 
-RESERVED_COLUMNS: frozenset[str] = frozenset(
-    {
-        "episode_id",
-        "status",
-        "message",
-        "scenario",
-        "method",
-        "policy",
-        "mode",
-        "seed",
-        "n_robots",
-        "n_particles",
-        "sigma",
-        "overrides",
-        "options",
-        "extra_metrics",
-    }
+SPEC_COLUMNS: tuple[str, ...] = (
+    "episode_id",
+    "status",
+    "scenario",
+    "method",
+    "policy",
+    "mode",
+    "seed",
+    "n_robots",
+    "n_particles",
+    "horizon",
+    "sigma",
 )
+"""The first columns of ``episodes.csv``: what identifies an episode."""
+
+TAIL_COLUMNS: tuple[str, ...] = ("message", "overrides", "options", "extra_metrics")
+"""The last columns of ``episodes.csv``."""
+
+RESERVED_COLUMNS: frozenset[str] = (frozenset(SPEC_COLUMNS) - {"horizon"}) | frozenset(TAIL_COLUMNS)
 """Column names a grid key may not take (``horizon`` may: its column is the method option)."""
 
 

@@ -38,6 +38,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from acp_env.evaluation.config import SPEC_COLUMNS, TAIL_COLUMNS
 from acp_env.evaluation.specs import EpisodeSpec
 
 __all__ = [
@@ -60,19 +61,6 @@ __all__ = [
 
 EPISODES_FILE = "episodes.csv"
 
-SPEC_COLUMNS: tuple[str, ...] = (
-    "episode_id",
-    "status",
-    "scenario",
-    "method",
-    "policy",
-    "mode",
-    "seed",
-    "n_robots",
-    "n_particles",
-    "horizon",
-    "sigma",
-)
 METRIC_COLUMNS: tuple[str, ...] = (
     "completion_time_s",  # [s] clear: accessible region cleared; find: first true detection
     "first_detection_time_s",  # [s]
@@ -95,7 +83,6 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "wall_time_s",  # [s] the episode loop
     "setup_time_s",  # [s] building the env and the policy
 )
-TAIL_COLUMNS: tuple[str, ...] = ("message", "overrides", "options", "extra_metrics")
 TIMING_COLUMNS: frozenset[str] = frozenset(
     {"mean_plan_ms", "p95_plan_ms", "wall_time_s", "setup_time_s"}
 )
