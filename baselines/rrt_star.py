@@ -59,8 +59,9 @@ weight, within ``horizon · near_radius + max_range`` of the start; the others o
 normalisation), the node's own reading (the particles within ``max_range`` of it, culled by
 bisection along the wider axis, and their log-likelihood), the log ``s`` of the unnormalised
 weight mass and the mean log-weight ``b``, so that the Shannon entropy is ``s − b``. A child's
-entropy needs only its parent's ``s``, ``b`` and row at the child's own particles. :class:`Tree`
-and :class:`Belief` are this working state; :func:`plan` and :class:`PlanResult` are the API.
+entropy needs only its parent's ``s``, ``b`` and row at the child's own particles. That working
+state, :class:`~baselines.entropy_tree.Tree` and :class:`~baselines.entropy_tree.Belief`, lives
+in :mod:`baselines.entropy_tree`; :func:`plan` and :class:`PlanResult` are the API.
 
 Complexity per iteration, n nodes: O(n) vectorised for nearest and near, O(n_near · n_range) for
 choose-parent and the rewire screening (n_range: particles within range of a node),
@@ -74,7 +75,6 @@ of 64, so ``n_iterations = k`` builds exactly the tree of the first k iterations
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -85,13 +85,11 @@ from numpy.typing import NDArray
 from acp_env.belief import entropy_upper_bound
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
+from baselines.entropy_tree import Belief, Reading, Tree
 
 __all__ = [
-    "Belief",
     "PlanResult",
     "RRTStarConfig",
-    "Reading",
-    "Tree",
     "choose_parent",
     "edge_certified",
     "edges_free",
@@ -109,8 +107,6 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
-_MIN_NEGATIVE_LIKELIHOOD = 1e-6  # floor of P(z = False | x) / P(z = False | out of range)
-_LOG_FLOOR = math.log(_MIN_NEGATIVE_LIKELIHOOD)
 _SAMPLE_BLOCK = 64  # samples drawn per RNG call
 _REL_TOL = 1e-12  # relative margin of "strictly cheaper" (rewire) and of ties (path choice)
 
@@ -318,199 +314,6 @@ def near(nodes: FloatArray, point: FloatArray, radius: float) -> IntArray:
     dx = nodes[:, 0] - point[0]
     dy = nodes[:, 1] - point[1]
     return np.flatnonzero(dx * dx + dy * dy <= radius * radius).astype(np.int64)
-
-
-# ---------------------------------------------------------------------------- entropy
-
-
-def _child_stats(
-    log_w: FloatArray,
-    parent_s: FloatArray,
-    parent_b: FloatArray,
-    expm1_v: FloatArray,
-    exp_v_times_v: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    """``(s, b)`` (k,) of k children from their parents' ``parent_s``, ``parent_b`` (k,).
-
-    ``log_w`` (k, m): the parent's unnormalised log-weights ℓ of the particles the child's
-    reading touches; ``expm1_v`` = e^v − 1 and ``exp_v_times_v`` = e^v·v (k, m) of the child's
-    negative-reading log-likelihood v <= 0 there (a padding entry has v = 0: it contributes
-    nothing). With q the parent's normalised weights, the mass ratio is r = 1 + Σ q·(e^v − 1),
-    the mean log-weight b' = (b + Σ q·((e^v − 1)·ℓ + e^v·v)) / r and s' = s + log r.
-    """
-    q = np.exp(log_w - parent_s[:, None])
-    qe = q * expm1_v
-    ratio = 1.0 + qe.sum(axis=1)
-    # the likelihood floor keeps ratio >= 1e-6 >> round-off; the guard only stops a NaN
-    ratio = np.maximum(ratio, _MIN_NEGATIVE_LIKELIHOOD * 1e-3)
-    b = (parent_b + (qe * log_w + q * exp_v_times_v).sum(axis=1)) / ratio
-    return parent_s + np.log(ratio), b
-
-
-class Reading(NamedTuple):
-    """A node's own negative reading: the particles in range and functions of v there."""
-
-    cols: IntArray  # (m,) sorted particle columns
-    v: FloatArray  # (m,) log-likelihood relative to an out-of-range particle, <= 0
-    expm1_v: FloatArray  # (m,) e^v − 1
-    exp_v_times_v: FloatArray  # (m,) e^v · v
-
-
-class Belief:
-    """The particles a tree can touch (working state of :func:`plan`), sorted along the wider
-    axis for range culling.
-
-    Column ``n_particles`` is a scratch column (log-weight 0, never read by a real reading) that
-    pads the ragged per-node readings into rectangles.
-    """
-
-    def __init__(self, positions: FloatArray, log_w: FloatArray, sensor: RFIDSensor) -> None:
-        self.sensor = sensor
-        self.max_range = float(sensor.max_range)
-        span = np.ptp(positions, axis=0) if len(positions) else np.zeros(2)
-        self.axis = int(np.argmax(span))
-        order = np.argsort(positions[:, self.axis], kind="stable")
-        self.positions = positions[order]
-        self.keys = self.positions[:, self.axis].tolist()  # sorted coordinates, for bisect
-        self.n_particles = len(positions)
-        self.log_w = np.append(log_w[order], 0.0)
-        empty = np.zeros(0)
-        self.nothing = Reading(np.zeros(0, dtype=np.int64), empty, empty, empty)
-
-    def reading_at(self, xy: FloatArray) -> Reading:
-        """The negative reading at ``xy``, culled to the particles within range; v is floored
-        at log 1e-6."""
-        centre = float(xy[self.axis])
-        lo = bisect.bisect_left(self.keys, centre - self.max_range)
-        hi = bisect.bisect_right(self.keys, centre + self.max_range)
-        if hi <= lo:
-            return self.nothing
-        pts = self.positions[lo:hi]
-        idx, dist = self.sensor.in_range(xy, pts)
-        if not len(idx):
-            return self.nothing
-        values, rest = self.sensor.log_likelihood_at(dist, False, xy, pts[idx])
-        v = np.maximum(values - rest, _LOG_FLOOR)
-        em1 = np.expm1(v)
-        return Reading((idx + lo).astype(np.int64), v, em1, (em1 + 1.0) * v)
-
-
-class Tree:
-    """The planner's working state (preallocated arrays), grown by :func:`plan` through
-    :func:`choose_parent` and :func:`rewire`; the maths lives in the functions around it.
-    :class:`PlanResult` is the stable view of it.
-
-    The nodes' own readings live in flat buffers (CSR: ``own_start``, ``own_len``); slot 0 is
-    the padding entry (scratch column, v = 0).
-    """
-
-    def __init__(
-        self, capacity: int, start: FloatArray, clearance: float, belief: Belief, b0: float
-    ) -> None:
-        self.belief = belief
-        self.nodes = np.zeros((capacity, 2))
-        self.parents = np.full(capacity, -1, dtype=np.int64)
-        self.depths = np.zeros(capacity, dtype=np.int64)
-        self.keys = np.zeros(capacity)  # accumulated growth cost [nats]
-        self.offset = -b0  # the root's Shannon entropy: keys are −(accumulated gain) [nats]
-        self.s = np.zeros(capacity)  # log of the unnormalised weight mass
-        self.b = np.zeros(capacity)  # mean unnormalised log-weight; Shannon entropy = s − b
-        self.clearance = np.zeros(capacity)  # [m]
-        self.rows = np.zeros((capacity, belief.n_particles + 1))  # cumulative increments
-        self.children: list[list[int]] = [[] for _ in range(capacity)]
-        self.own_start = np.zeros(capacity, dtype=np.int64)
-        self.own_len = np.zeros(capacity, dtype=np.int64)
-        size = 1 + 16 * capacity
-        self.buf_cols = np.full(size, belief.n_particles, dtype=np.int64)
-        self.buf_v, self.buf_em1, self.buf_evv = np.zeros(size), np.zeros(size), np.zeros(size)
-        self.buf_used = 1
-        self.nodes[0] = start
-        self.clearance[0] = clearance
-        self.b[0] = b0
-        self.n = 1
-
-    def _store(self, k: int, reading: Reading) -> None:
-        m, at = len(reading.cols), self.buf_used
-        if at + m > len(self.buf_cols):
-            grow = max(len(self.buf_cols), m)
-            self.buf_cols = np.append(self.buf_cols, np.full(grow, self.belief.n_particles))
-            self.buf_v, self.buf_em1, self.buf_evv = (
-                np.append(a, np.zeros(grow)) for a in (self.buf_v, self.buf_em1, self.buf_evv)
-            )
-        self.buf_cols[at : at + m] = reading.cols
-        self.buf_v[at : at + m] = reading.v
-        self.buf_em1[at : at + m] = reading.expm1_v
-        self.buf_evv[at : at + m] = reading.exp_v_times_v
-        self.own_start[k], self.own_len[k] = at, m
-        self.buf_used = at + m
-
-    def add(
-        self,
-        xy: FloatArray,
-        clearance: float,
-        parent: int,
-        reading: Reading,
-        s: float,
-        b: float,
-    ) -> int:
-        k = self.n
-        self.nodes[k] = xy
-        self.clearance[k] = clearance
-        self.parents[k] = parent
-        self.depths[k] = self.depths[parent] + 1
-        self.s[k], self.b[k] = s, b
-        self.keys[k] = self.keys[parent] + (s - b - self.offset)
-        self.rows[k] = self.rows[parent]
-        self.rows[k, reading.cols] += reading.v
-        self._store(k, reading)
-        self.children[parent].append(k)
-        self.n += 1
-        return k
-
-    def ancestors(self, k: int) -> list[int]:
-        """``k`` and its ancestors up to the root, ``k`` first."""
-        out = []
-        while k >= 0:
-            out.append(k)
-            k = int(self.parents[k])
-        return out
-
-    def subtree_levels(self, top: int) -> list[list[int]]:
-        """The subtree of ``top`` level by level, ``[[top], children, grandchildren, ...]``."""
-        levels = [[top]]
-        while True:
-            nxt = [c for p in levels[-1] for c in self.children[p]]
-            if not nxt:
-                return levels
-            levels.append(nxt)
-
-    def own_slots(self, ks: IntArray) -> IntArray:
-        """(k, m) buffer slots of the own readings of nodes ``ks``, padded with slot 0."""
-        lengths = self.own_len[ks]
-        j = np.arange(int(lengths.max(initial=0)))
-        slots = self.own_start[ks][:, None] + j[None, :]
-        return np.where(j[None, :] < lengths[:, None], slots, 0)
-
-    def stats_under(
-        self, parents: IntArray, cols: IntArray, expm1_v: FloatArray, exp_v_times_v: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """``(s, b)`` of children with own readings at ``cols`` (k, m) (or (1, m), shared)."""
-        log_w = self.belief.log_w[cols] + self.rows[parents[:, None], cols]
-        return _child_stats(log_w, self.s[parents], self.b[parents], expm1_v, exp_v_times_v)
-
-    def recompute(self, levels: list[list[int]]) -> None:
-        """Depths, rows, entropies and keys of ``levels`` (top first) from their parents."""
-        for level in levels:
-            ks = np.asarray(level, dtype=np.int64)
-            ps = self.parents[ks]
-            slots = self.own_slots(ks)
-            cols = self.buf_cols[slots]
-            s, b = self.stats_under(ps, cols, self.buf_em1[slots], self.buf_evv[slots])
-            self.rows[ks] = self.rows[ps]
-            self.rows[ks[:, None], cols] += self.buf_v[slots]  # padding: 0 to the scratch column
-            self.depths[ks] = self.depths[ps] + 1
-            self.s[ks], self.b[ks] = s, b
-            self.keys[ks] = self.keys[ps] + (s - b - self.offset)
 
 
 def choose_parent(
