@@ -14,7 +14,14 @@ seed: 0
 total_steps: 10_000_000      # agent-steps (4 per env step of a copy)
 env:
   scenario: two_rooms
-  overrides: {}
+  overrides:
+    # Reward shaping for learning (the evaluation metrics do not depend on it). With the
+    # scenario's default weights (collision 1, accessible_mass 10) a near-random policy loses
+    # ~350 per episode to contacts and can win at most ~13 from the belief, and a 1M-step run
+    # learned to stand still (0/20 cleared, 0.97 of the mass left). Here clearing the
+    # reachable room is worth ~100 and a contact 0.05.
+    reward.accessible_mass: 100.0
+    reward.collision: 0.05
   copies: 16                 # 16 copies x 4 robots = 64 slots
   workers: 0                 # in-process: on this VM worker processes were slower (the two
                              # vCPUs give ~1-1.5 cores of throughput; see train/bench.py).
