@@ -8,8 +8,10 @@ the order; seeds are shared across methods and parameters (common random numbers
 the child the same way for every method).
 
 The episode id is a hash of the spec's identity (labels, the resolved scenario, policy, options,
-seed, guard radius): ``--resume`` matches rows by it, so a changed scenario file or option is a
-new episode, and a changed seed count only adds or drops episodes.
+seed, guard radius, and the contents of the files options name): ``--resume`` matches rows by
+it, so a changed scenario file or option is a new episode, a model retrained at the same path
+(``{name: sb3, model: runs/ppo/model.zip}``) too, and a changed seed count only adds or drops
+episodes.
 """
 
 from __future__ import annotations
@@ -24,7 +26,14 @@ from typing import Any
 from acp_env.config import ScenarioConfig, ScenarioError, load_scenario
 from acp_env.evaluation.config import ExperimentConfig, ExperimentError, MethodEntry, ScenarioEntry
 
-__all__ = ["EpisodeSpec", "episode_id", "expand", "resolve_scenario", "scenario_source"]
+__all__ = [
+    "EpisodeSpec",
+    "episode_id",
+    "expand",
+    "option_files",
+    "resolve_scenario",
+    "scenario_source",
+]
 
 
 @dataclass(frozen=True)
@@ -46,6 +55,7 @@ class EpisodeSpec:
     params: dict[str, Any]
     guard_radius_m: float = 3.0  # [m]
     traces: bool = False
+    files: dict[str, str] = field(default_factory=dict)  # option -> SHA-256 of the file it names
     episode_id: str = field(default="")
 
     def __post_init__(self) -> None:
@@ -68,6 +78,8 @@ def episode_id(spec: EpisodeSpec) -> str:
         "options": spec.options,
         "guard_radius_m": spec.guard_radius_m,
     }
+    if spec.files:  # absent otherwise: ids of file-free methods stay what they were
+        identity["files"] = spec.files
     text = json.dumps(identity, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
@@ -112,6 +124,32 @@ def _episode_overrides(
     return out
 
 
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def option_files(options: dict[str, Any]) -> dict[str, str]:
+    """SHA-256 of what the string options name, for the options that name an existing file or
+    folder (relative to the working directory, as policies open them); a folder counts by the
+    names and contents of the files directly in it."""
+    out: dict[str, str] = {}
+    for key, value in sorted(options.items()):
+        if not isinstance(value, str) or not value:
+            continue
+        path = Path(value)
+        if path.is_file():
+            out[key] = _sha256(path)
+        elif path.is_dir():
+            files = sorted(p for p in path.iterdir() if p.is_file())
+            listing = "\n".join(f"{p.name} {_sha256(p)}" for p in files)
+            out[key] = hashlib.sha256(listing.encode("utf-8")).hexdigest()
+    return out
+
+
 def _options(
     method: MethodEntry, point: dict[str, Any], method_keys: dict[str, list[Any]]
 ) -> dict[str, Any]:
@@ -141,6 +179,7 @@ def expand(experiment: ExperimentConfig, base_dir: Path | str = ".") -> list[Epi
                 params = dict(point)
                 for method in experiment.methods:
                     options = _options(method, point, method_keys)
+                    files = option_files(options)
                     for seed in experiment.seed_list:
                         specs.append(
                             EpisodeSpec(
@@ -154,6 +193,7 @@ def expand(experiment: ExperimentConfig, base_dir: Path | str = ".") -> list[Epi
                                 params=params,
                                 guard_radius_m=experiment.guard_radius_m,
                                 traces=experiment.traces,
+                                files=files,
                             )
                         )
     ids = [s.episode_id for s in specs]

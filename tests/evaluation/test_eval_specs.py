@@ -98,3 +98,35 @@ def test_relative_scenario_paths_resolve_against_the_experiment_file(tmp_path) -
 def test_same_episode_twice_is_rejected() -> None:
     with pytest.raises(ValueError, match="label"):
         experiment(scenarios=[{"name": "two_rooms"}, {"name": "two_rooms"}])
+
+
+def test_a_file_an_option_names_is_identified_by_its_contents(tmp_path, monkeypatch) -> None:
+    """A model retrained at the same path is a new episode for --resume; the same bytes are not."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "run").mkdir()
+    model = tmp_path / "run" / "model.zip"
+    model.write_bytes(b"weights v1")
+    methods = [{"name": "random", "label": "by_file", "model": "run/model.zip"}]
+    methods.append({"name": "random", "label": "by_folder", "model": "run"})
+
+    def ids() -> list[str]:
+        return [s.episode_id for s in expand(experiment(methods=methods), ".")]
+
+    first = ids()
+    assert ids() == first
+    spec = expand(experiment(methods=methods), ".")[0]
+    assert set(spec.files) == {"model"} and len(spec.files["model"]) == 64
+    model.write_bytes(b"weights v2")
+    second = ids()
+    assert all(a != b for a, b in zip(first, second, strict=True))
+    (tmp_path / "run" / "policy.json").write_text("{}")  # a new file in the folder
+    third = ids()
+    assert third[:2] == second[:2] and third[2:] != second[2:]  # file methods come first
+
+
+def test_options_that_name_no_file_keep_their_ids(tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    specs = expand(experiment(methods=[{"name": "random", "variant": "paper"}]), ".")
+    assert specs[0].files == {}  # "paper" is no file here: the id is the file-free one
+    with_file = dataclasses.replace(specs[0], episode_id="", files={"variant": "0" * 64})
+    assert with_file.episode_id != specs[0].episode_id
