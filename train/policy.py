@@ -111,10 +111,12 @@ class SB3Policy:
         normalizer: an SB3 ``VecNormalize`` whose observation statistics are applied (or None).
         allocation_channel, allocation_variant: build the observation as in training
             (:class:`train.wrappers.AllocationRaster`).
-        deterministic: act with the mean action (True) or sample with SB3's torch generator.
+        deterministic: act with the mean action (True) or sample from the policy's action
+            distribution with this policy's own generator (seeded by ``seed`` and ``reset``;
+            SB3's ``predict`` would draw from torch's global one).
         torch_threads: torch intra-op threads during the forward pass (restored after; one
             thread is fastest for a few robots and does not compete with env workers).
-        seed: default seed of the teammates, as for the scripted policies.
+        seed: default seed of the sampling and of the teammates, as for the scripted policies.
     """
 
     def __init__(
@@ -151,6 +153,7 @@ class SB3Policy:
             else None
         )
         self.forward_ms: list[float] = []
+        self._rng = np.random.default_rng(seed)
 
     def _check_spaces(self) -> None:
         expected = self.model.observation_space["belief"].shape
@@ -168,6 +171,8 @@ class SB3Policy:
 
     def reset(self, seed: int | None = None) -> None:
         self.forward_ms = []
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
         if self.teammate is not None:
             self.teammate.reset(seed=seed)
 
@@ -183,7 +188,10 @@ class SB3Policy:
             if self.normalizer is not None:
                 batch = self.normalizer.normalize_obs(batch)
             with torch_threads(self.torch_threads):
-                out, _ = self.model.predict(batch, deterministic=self.deterministic)
+                if self.deterministic:
+                    out, _ = self.model.predict(batch, deterministic=True)
+                else:
+                    out = self._sample(batch)
             actions.update(
                 {a: np.asarray(out[j], dtype=np.float32) for j, a in enumerate(learners)}
             )
@@ -192,6 +200,28 @@ class SB3Policy:
         if others and self.teammate is not None:
             actions.update(self.teammate.act({a: observations[a] for a in others}, infos))
         return actions
+
+    def _sample(self, batch: dict[str, NDArray[np.float32]]) -> NDArray[np.float32]:
+        """Actions (k, 2) drawn from the model's Gaussian with ``self._rng``, post-processed as
+        SB3's ``predict`` does (PPO: clipped to the action box; SAC: tanh-squashed, rescaled)."""
+        policy = self.model.policy
+        obs, _ = policy.obs_to_tensor(batch)
+        with th.no_grad():
+            actor = getattr(policy, "actor", None)
+            if actor is not None:  # SAC: a squashed Gaussian
+                mean, log_std, _ = actor.get_action_dist_params(obs)
+                std = log_std.exp()
+            else:
+                dist = policy.get_distribution(obs).distribution
+                mean, std = dist.mean, dist.stddev
+        mu, sd = mean.cpu().numpy(), std.cpu().numpy()
+        raw = mu + sd * self._rng.standard_normal(mu.shape)
+        space = self.model.action_space
+        if actor is not None:
+            out = space.low + 0.5 * (np.tanh(raw) + 1.0) * (space.high - space.low)
+        else:
+            out = np.clip(raw, space.low, space.high)
+        return np.asarray(out, dtype=np.float32)
 
     def metrics(self) -> dict[str, Any]:
         """``mean_policy_ms``/``p95_policy_ms`` (observation + forward), then the teammates'."""

@@ -8,6 +8,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import torch
 
@@ -238,3 +239,35 @@ def test_sac_trains_and_loads(small_scenario: ScenarioConfig, tmp_path: Path) ->
     assert type(policy.model).__name__ == "SAC"
     obs, infos = env.reset(seed=0)
     assert set(policy.act(obs, infos)) == set(env.agents)
+
+
+@pytest.mark.parametrize("algorithm", ["ppo", "sac"])
+def test_stochastic_actions_are_seeded_by_the_policy(
+    small_scenario: ScenarioConfig, tmp_path: Path, algorithm: str
+) -> None:
+    """deterministic=False samples with the policy's own generator, not torch's global one."""
+    raw = _tiny(small_scenario, tmp_path)
+    if algorithm == "sac":
+        del raw["ppo"]
+        raw.update(algorithm="sac", total_steps=64, sac={"buffer_size": 100, "learning_starts": 32})
+    result = train(load_train_config(raw), tmp_path / algorithm)
+    env = acp_env.ACPParallelEnv(small_scenario)
+    obs, infos = env.reset(seed=0)
+    policy = make_sb3_policy(env, model=result.model_path, deterministic=False)
+
+    def draws(seed: int, n: int) -> np.ndarray:
+        policy.reset(seed=seed)
+        return np.stack([np.stack(list(policy.act(obs, infos).values())) for _ in range(n)])
+
+    first = draws(3, 5)
+    torch.manual_seed(123)  # the global generator must not matter
+    assert np.array_equal(draws(3, 5), first)
+    assert not np.array_equal(draws(4, 5), first)
+    many = draws(0, 1500)  # (n, robots, 2)
+    assert many.dtype == np.float32 and np.all(np.abs(many) <= 1.0)
+    mean_action = np.stack(
+        list(make_sb3_policy(env, model=result.model_path).act(obs, infos).values())
+    )
+    # the median survives the clip (PPO) and the monotone tanh squash (SAC): it is the mean action
+    np.testing.assert_allclose(np.median(many, axis=0), mean_action, atol=0.1)
+    assert many.std(axis=0).min() > 0.05
