@@ -35,6 +35,7 @@ test: install-dev lint pytest
 
 lint: install-dev
 	$(VENV)/bin/ruff check acp_env baselines train tests
+	$(VENV)/bin/ruff format --check acp_env baselines train tests
 	$(VENV)/bin/mypy
 
 pytest: install-dev

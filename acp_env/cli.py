@@ -46,9 +46,16 @@ def _method_options(items: Sequence[str] | None) -> dict[str, Any]:
     return out
 
 
-def _run_and_record(scenario: str, method: str, seed: int, overrides: dict[str, Any],
-                    options: dict[str, Any], out: Path | None, frame_every: int,
-                    fps: int) -> dict[str, Any]:
+def _run_and_record(
+    scenario: str,
+    method: str,
+    seed: int,
+    overrides: dict[str, Any],
+    options: dict[str, Any],
+    out: Path | None,
+    frame_every: int,
+    fps: int,
+) -> dict[str, Any]:
     import acp_env
     from acp_env.policies import make_policy
     from acp_env.rollout import run_episode
@@ -88,10 +95,21 @@ def cmd_demo(args: argparse.Namespace) -> int:
         options.setdefault("reachable_only", True)
     out = None if args.no_gif else Path(args.out)
     shown = ", ".join(f"{k}={v}" for k, v in options.items())
-    print(f"acp demo: {args.scenario}, method {method}" + (f" ({shown})" if shown else "")
-          + f", seed {args.seed}")
-    metrics = _run_and_record(args.scenario, method, args.seed, _parse_sets(args.set),
-                              options, out, args.frame_every, args.fps)
+    print(
+        f"acp demo: {args.scenario}, method {method}"
+        + (f" ({shown})" if shown else "")
+        + f", seed {args.seed}"
+    )
+    metrics = _run_and_record(
+        args.scenario,
+        method,
+        args.seed,
+        _parse_sets(args.set),
+        options,
+        out,
+        args.frame_every,
+        args.fps,
+    )
     _print_metrics(metrics)
     if out is not None:
         print(f"animation: {out}")
@@ -100,8 +118,16 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_render(args: argparse.Namespace) -> int:
     out = Path(args.out)
-    metrics = _run_and_record(args.scenario, args.method, args.seed, _parse_sets(args.set),
-                              _method_options(args.option), out, args.frame_every, args.fps)
+    metrics = _run_and_record(
+        args.scenario,
+        args.method,
+        args.seed,
+        _parse_sets(args.set),
+        _method_options(args.option),
+        out,
+        args.frame_every,
+        args.fps,
+    )
     _print_metrics(metrics)
     print(f"animation: {out}")
     return 0
@@ -120,27 +146,40 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     try:
-        report = run_experiment(args.experiment, out, workers=args.workers,
-                                backend=args.backend, address=args.address, resume=args.resume,
-                                retry_errors=args.retry_errors,
-                                traces=True if args.traces else None,
-                                progress=not args.no_progress, finish=not args.no_plots)
+        report = run_experiment(
+            args.experiment,
+            out,
+            workers=args.workers,
+            backend=args.backend,
+            address=args.address,
+            resume=args.resume,
+            retry_errors=args.retry_errors,
+            traces=True if args.traces else None,
+            progress=not args.no_progress,
+            finish=not args.no_plots,
+        )
     except RunInterrupted as stop:
         r = stop.report
-        print(f"acp eval: interrupted: {r.already_done + r.ran} of {r.total} episodes are in "
-              f"{out / 'episodes.csv'}; rerun with --resume to run the other {r.remaining}",
-              file=sys.stderr)
+        print(
+            f"acp eval: interrupted: {r.already_done + r.ran} of {r.total} episodes are in "
+            f"{out / 'episodes.csv'}; rerun with --resume to run the other {r.remaining}",
+            file=sys.stderr,
+        )
         return 130
     except BackendError as exc:
         print(f"acp eval: error: {exc}", file=sys.stderr)
         return 2
-    print(f"acp eval: {report.ran} episode(s) run ({report.failed} failed), "
-          f"{report.already_done} already done, {report.total} in the experiment; "
-          f"{report.wall_time_s:.1f} s; results in {out}")
+    print(
+        f"acp eval: {report.ran} episode(s) run ({report.failed} failed), "
+        f"{report.already_done} already done, {report.total} in the experiment; "
+        f"{report.wall_time_s:.1f} s; results in {out}"
+    )
     if report.failed:
-        print(f"acp eval: {report.failed} episode(s) failed: see the status and message "
-              f"columns of {out / 'episodes.csv'} (--resume --retry-errors reruns them)",
-              file=sys.stderr)
+        print(
+            f"acp eval: {report.failed} episode(s) failed: see the status and message "
+            f"columns of {out / 'episodes.csv'} (--resume --retry-errors reruns them)",
+            file=sys.stderr,
+        )
         return 1
     return 0
 
@@ -162,28 +201,48 @@ def _episode_args(p: argparse.ArgumentParser, scenario_default: str | None) -> N
     if scenario_default is None:
         p.add_argument("scenario", help="shipped scenario name or path to a scenario YAML")
     else:
-        p.add_argument("--scenario", default=scenario_default,
-                       help="shipped scenario name or YAML path (default: %(default)s)")
+        p.add_argument(
+            "--scenario",
+            default=scenario_default,
+            help="shipped scenario name or YAML path (default: %(default)s)",
+        )
     p.add_argument("--seed", type=int, default=0, help="episode seed (default: %(default)s)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="scenario override by dotted path, e.g. --set robots.count=3 (repeatable)")
-    p.add_argument("--option", action="append", metavar="NAME=VALUE",
-                   help="policy keyword option, e.g. --option horizon=20 (repeatable)")
-    p.add_argument("--frame-every", type=int, default=2,
-                   help="keep one frame every N env steps (default: %(default)s)")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="scenario override by dotted path, e.g. --set robots.count=3 (repeatable)",
+    )
+    p.add_argument(
+        "--option",
+        action="append",
+        metavar="NAME=VALUE",
+        help="policy keyword option, e.g. --option horizon=20 (repeatable)",
+    )
+    p.add_argument(
+        "--frame-every",
+        type=int,
+        default=2,
+        help="keep one frame every N env steps (default: %(default)s)",
+    )
     p.add_argument("--fps", type=int, default=10, help="GIF frame rate (default: %(default)s)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="acp", description="Active cooperative perception: multi-robot search with a "
-                                "shared particle filter, the paper's DWAA planners and RL.")
+        prog="acp",
+        description="Active cooperative perception: multi-robot search with a "
+        "shared particle filter, the paper's DWAA planners and RL.",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("demo", help="run PF-DWAA on two_rooms, print its metrics, write a GIF")
     _episode_args(p, "two_rooms")
-    p.add_argument("--method", default=None, help="policy (default: pf_dwaa, or random if the "
-                                                  "baselines are not installed)")
+    p.add_argument(
+        "--method",
+        default=None,
+        help="policy (default: pf_dwaa, or random if the baselines are not installed)",
+    )
     p.add_argument("--out", default="demo.gif", help="GIF path (default: %(default)s)")
     p.add_argument("--no-gif", action="store_true", help="do not render")
     p.set_defaults(func=cmd_demo)
@@ -199,36 +258,66 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="write the records as JSON to this file")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("eval", help="run an experiment: methods x scenarios x parameters x seeds",
-                       description="Run every episode of EXPERIMENT (a YAML file in "
-                                   "configs/experiments/ or a shipped name) into DIR: "
-                                   "episodes.csv, summary.csv/.md and plots/.",
-                       epilog="Exit status: 0 all episodes ran, 1 some episodes failed (they are "
-                              "recorded with status=error), 2 bad input, 130 interrupted.")
+    p = sub.add_parser(
+        "eval",
+        help="run an experiment: methods x scenarios x parameters x seeds",
+        description="Run every episode of EXPERIMENT (a YAML file in "
+        "configs/experiments/ or a shipped name) into DIR: "
+        "episodes.csv, summary.csv/.md and plots/.",
+        epilog="Exit status: 0 all episodes ran, 1 some episodes failed (they are "
+        "recorded with status=error), 2 bad input, 130 interrupted.",
+    )
     p.add_argument("experiment", help="experiment YAML path or shipped name (e.g. smoke)")
     p.add_argument("--out", required=True, metavar="DIR", help="results folder")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="parallel episodes (default: the CPU cores; Ray: the cluster's CPUs)")
-    p.add_argument("--backend", choices=["local", "ray"], default="local",
-                   help="local process pool or Ray tasks (pip install 'acp[ray]'); "
-                        "default: %(default)s")
-    p.add_argument("--address", default=None, metavar="ADDR",
-                   help="Ray cluster address (default: start a local Ray)")
-    p.add_argument("--resume", action="store_true",
-                   help="keep the episodes already in DIR/episodes.csv and run the rest")
-    p.add_argument("--retry-errors", action="store_true",
-                   help="with --resume, also rerun the episodes recorded as errors")
-    p.add_argument("--traces", action="store_true",
-                   help="save per-step traces to DIR/traces/ (as traces: true does)")
-    p.add_argument("--no-plots", action="store_true",
-                   help="skip the summary, the snapshot and the plots (`acp plot DIR` draws "
-                        "the summary and the plots later)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="parallel episodes (default: the CPU cores; Ray: the cluster's CPUs)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help="local process pool or Ray tasks (pip install 'acp[ray]'); default: %(default)s",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        metavar="ADDR",
+        help="Ray cluster address (default: start a local Ray)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the episodes already in DIR/episodes.csv and run the rest",
+    )
+    p.add_argument(
+        "--retry-errors",
+        action="store_true",
+        help="with --resume, also rerun the episodes recorded as errors",
+    )
+    p.add_argument(
+        "--traces",
+        action="store_true",
+        help="save per-step traces to DIR/traces/ (as traces: true does)",
+    )
+    p.add_argument(
+        "--no-plots",
+        action="store_true",
+        help="skip the summary, the snapshot and the plots (`acp plot DIR` draws "
+        "the summary and the plots later)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_eval)
 
-    p = sub.add_parser("plot", help="redraw an experiment's summary tables and plots",
-                       description="Rewrite DIR/summary.csv, DIR/summary.md and DIR/plots/*.png "
-                                   "from DIR/episodes.csv (and DIR/traces, DIR/snapshots).")
+    p = sub.add_parser(
+        "plot",
+        help="redraw an experiment's summary tables and plots",
+        description="Rewrite DIR/summary.csv, DIR/summary.md and DIR/plots/*.png "
+        "from DIR/episodes.csv (and DIR/traces, DIR/snapshots).",
+    )
     p.add_argument("dir", metavar="DIR", help="results folder of `acp eval`")
     p.set_defaults(func=cmd_plot)
 

@@ -28,8 +28,13 @@ class EpisodeResult:
     rewards: float = 0.0
 
 
-def run_episode(env: ACPParallelEnv, policy: Policy, seed: int, frame_every: int = 0,
-                on_step: StepCallback | None = None) -> EpisodeResult:
+def run_episode(
+    env: ACPParallelEnv,
+    policy: Policy,
+    seed: int,
+    frame_every: int = 0,
+    on_step: StepCallback | None = None,
+) -> EpisodeResult:
     """Reset ``env`` and ``policy`` with ``seed`` and step until termination or truncation.
 
     ``frame_every > 0`` keeps ``env.render()`` every that many steps (needs ``rgb_array``).
@@ -55,8 +60,9 @@ def run_episode(env: ACPParallelEnv, policy: Policy, seed: int, frame_every: int
         last_infos = infos or last_infos
     if frame_every:
         frames.append(_frame(env))
-    metrics = dict(next(iter(last_infos.values()))["episode"]) if last_infos else \
-        env.episode_metrics()
+    metrics = (
+        dict(next(iter(last_infos.values()))["episode"]) if last_infos else env.episode_metrics()
+    )
     metrics["wall_time_s"] = time.perf_counter() - start
     policy_metrics = getattr(policy, "metrics", None)
     if callable(policy_metrics):
