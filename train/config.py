@@ -187,6 +187,7 @@ class EvalConfig(_Frozen):
     reference_options: dict[str, Any] = Field(default_factory=dict)
     deterministic: bool = True  # act with the policy's mean action
     at_end: bool = True  # also evaluate the final model
+    save_best: bool = True  # keep the model of the best mean team return in OUT/best/
 
     @model_validator(mode="after")
     def _check(self) -> EvalConfig:

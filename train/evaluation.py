@@ -6,12 +6,15 @@ it runs ``eval.episodes`` episodes of the model in training as the ``sb3`` metho
 ``eval.first_seed, +1, ...`` that no training copy starts from; once per run it runs the
 ``eval.reference`` policy (``pf_dwaa`` by default) on the same seeds. Means go to TensorBoard
 (``eval/*``, ``eval_reference/*``), every episode to ``OUT/eval.csv``. The reference is
-deterministic, so a resumed run reuses its rows from ``eval.csv``.
+deterministic, so a resumed run reuses its rows from ``eval.csv``. When the learned team's mean
+team return beats every earlier evaluation of the run (``eval.csv`` included, so across resumes),
+``on_best(num_timesteps)`` is called (``acp train`` saves the model to ``OUT/best/``).
 """
 
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -93,12 +96,31 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, float]:
 class Evaluator:
     """Evaluates the model in training (and, once, the scripted reference) and logs both."""
 
-    def __init__(self, config: TrainConfig, model: BaseAlgorithm, out_dir: Path) -> None:
+    def __init__(
+        self,
+        config: TrainConfig,
+        model: BaseAlgorithm,
+        out_dir: Path,
+        on_best: Callable[[int], None] | None = None,
+    ) -> None:
         self.config = config
         self.model = model
         self.path = out_dir / EVAL_FILE
         self.reference = self._saved_reference()
         self.last: dict[str, float] = {}
+        self.on_best = on_best
+        self.best = self._best_so_far()
+
+    def _best_so_far(self) -> float:
+        """The best mean team return of the learned team in ``eval.csv`` (-inf: none yet)."""
+        if not self.path.is_file():
+            return -math.inf
+        returns: dict[str, list[float]] = {}
+        with self.path.open(newline="", encoding="utf-8") as f:
+            for r in csv.DictReader(f):
+                if r["method"] == "sb3":
+                    returns.setdefault(r["num_timesteps"], []).append(_number(r["team_return"]))
+        return max((float(np.mean(v)) for v in returns.values()), default=-math.inf)
 
     def _saved_reference(self) -> list[dict[str, Any]] | None:
         """The reference's rows of an earlier session of this run (it is deterministic)."""
@@ -148,6 +170,10 @@ class Evaluator:
         self._write(num_timesteps, rows)
         logger = self.model.logger
         self.last = summarize([r for r in rows if r["method"] == "sb3"])
+        if self.last["team_return"] > self.best:
+            self.best = self.last["team_return"]
+            if self.on_best is not None:
+                self.on_best(num_timesteps)
         for key, value in self.last.items():
             logger.record(f"eval/{key}", value)
         if self.reference is not None:

@@ -10,6 +10,8 @@ folder::
     OUT/eval.csv                         one row per evaluation episode (learned and reference)
     OUT/checkpoints/step_<N>/            model.zip, vecnormalize.pkl, policy.json every
                                          checkpoint.every agent-steps
+    OUT/best/                            the same three files for the evaluation with the best
+                                         mean team return so far (eval.save_best)
     OUT/model.zip, vecnormalize.pkl, policy.json   the final model
 
 Determinism: SB3 is seeded through its ``seed`` argument (which also seeds env copy k with
@@ -60,6 +62,7 @@ __all__ = ["TrainResult", "build_model", "latest_checkpoint", "make_vec_env", "t
 
 CONFIG_FILE = "config.yaml"
 # fields a resumed run may change: they do not change what is learned
+BEST_DIR = "best"
 RESUMABLE_CHANGES = {"total_steps", "eval", "checkpoint", "progress_bar", "description"}
 
 
@@ -298,7 +301,11 @@ def _start(config: TrainConfig, venv: VecEnv, checkpoint: Path | None) -> BaseAl
 
 def _learn(config: TrainConfig, model: BaseAlgorithm, out: Path, start: float) -> TrainResult:
     model.set_logger(configure(str(out / "tb"), ["tensorboard"]))
-    evaluator = Evaluator(config, model, out)
+
+    def save_best(num_timesteps: int) -> None:
+        _save(model, config, out / BEST_DIR, True)
+
+    evaluator = Evaluator(config, model, out, save_best if config.eval.save_best else None)
     timing = TimingCallback()
     callbacks: list[BaseCallback] = [timing, EpisodeMetricsCallback(_n_agents(model))]
     if config.checkpoint.every:

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 import torch
+from stable_baselines3.common.logger import configure
 
 import acp_env
 from acp_env.cli import main as acp_main
@@ -70,6 +71,23 @@ def test_same_seed_gives_bit_identical_weights(
     assert not _same(wa, _weights(d.model_path))
 
 
+def _best_step(out: Path) -> int:
+    """The evaluation step with the best mean team return of the learned team in eval.csv."""
+    returns: dict[int, list[float]] = {}
+    with (out / "eval.csv").open() as f:
+        for r in csv.DictReader(f):
+            if r["method"] == "sb3":
+                returns.setdefault(int(r["num_timesteps"]), []).append(float(r["team_return"]))
+    return max(returns, key=lambda k: (np.mean(returns[k]), -k))  # the first of equal bests
+
+
+def _assert_best_saved(out: Path) -> None:
+    best = out / "best"
+    assert {p.name for p in best.iterdir()} == {"model.zip", "vecnormalize.pkl", "policy.json"}
+    info = json.loads((best / "policy.json").read_text())
+    assert info["num_timesteps"] == _best_step(out)
+
+
 def test_smoke_train_resume_load_episode(tmp_path: Path) -> None:
     out = tmp_path / "smoke"
     smoke = str(config_dir() / "train" / "smoke.yaml")
@@ -85,11 +103,13 @@ def test_smoke_train_resume_load_episode(tmp_path: Path) -> None:
         "vecnormalize.pkl",
         "policy.json",
     }
+    _assert_best_saved(out)
 
     assert (
         train_main(["train", smoke, "--out", str(out), "--resume", "--set", "total_steps=5120"])
         == 0
     )
+    _assert_best_saved(out)  # the best of both sessions (eval.csv spans them)
     info = json.loads((out / "policy.json").read_text())
     assert info["num_timesteps"] == 5120 and info["algorithm"] == "ppo"
     assert latest_checkpoint(out).name == "step_000000005120"  # type: ignore[union-attr]
@@ -271,3 +291,31 @@ def test_stochastic_actions_are_seeded_by_the_policy(
     # the median survives the clip (PPO) and the monotone tanh squash (SAC): it is the mean action
     np.testing.assert_allclose(np.median(many, axis=0), mean_action, atol=0.1)
     assert many.std(axis=0).min() > 0.05
+
+
+def test_best_model_callback_follows_the_mean_return_across_sessions(
+    small_scenario: ScenarioConfig, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import train.evaluation as evaluation
+
+    cfg = load_train_config(_tiny(small_scenario, tmp_path))
+    returns = iter([[1.0, 1.0], [4.0, 2.0], [2.0, 2.0], [5.0, 6.0], [5.0, 5.0], [9.0, 0.0]])
+
+    def fake_evaluate(factory: Any, config: Any, method: str) -> list[dict[str, Any]]:
+        row = {"seed": 0, "completion_time_s": None, "final_accessible_mass": 0.5}
+        row |= {"collisions": 0, "steps": 1, "wall_time_s": 0.0}
+        return [{**row, "method": method, "team_return": r} for r in next(returns)]
+
+    monkeypatch.setattr(evaluation, "evaluate", fake_evaluate)
+    model = load_model(train(cfg, tmp_path / "run").model_path, "ppo")
+    model.set_logger(configure(None, [""]))
+    saved: list[int] = []
+    first = evaluation.Evaluator(cfg, model, tmp_path / "run", on_best=saved.append)
+    for step in (100, 200, 300, 400):  # means 1, 3, 2, 5.5
+        first(step)
+    assert saved == [100, 200, 400]
+    second = evaluation.Evaluator(cfg, model, tmp_path / "run", on_best=saved.append)
+    assert second.best == 5.5  # read back from eval.csv, as on --resume
+    second(500)  # 5.0: not better
+    second(600)  # 4.5
+    assert saved == [100, 200, 400]
