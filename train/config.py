@@ -141,6 +141,8 @@ class PPOConfig(_Frozen):
     """SB3 PPO hyperparameters (same names; ``n_steps`` is per VecEnv slot)."""
 
     learning_rate: float = Field(default=3e-4, gt=0.0, le=1.0)
+    # linear decay from learning_rate to this at the end of the run (None: constant)
+    learning_rate_end: float | None = Field(default=None, ge=0.0, le=1.0)
     n_steps: int = Field(default=128, ge=1, le=100_000)  # rollout = n_steps x slots samples
     batch_size: int = Field(default=1024, ge=2, le=1_000_000)
     n_epochs: int = Field(default=2, ge=1, le=100)

@@ -36,6 +36,7 @@ import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import configure
+from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from torch import nn
 
@@ -143,6 +144,12 @@ def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
     from stable_baselines3 import PPO, SAC
 
     algorithm = {"ppo": PPO, "sac": SAC}[config.algorithm]
+    hyperparameters: dict[str, Any] = config.hyperparameters.model_dump()
+    end = hyperparameters.pop("learning_rate_end", None)
+    if end is not None:  # SB3 calls it with the remaining progress, 1 -> 0 (also on resume)
+        hyperparameters["learning_rate"] = LinearSchedule(
+            hyperparameters["learning_rate"], end, 1.0
+        )
     return algorithm(
         "MultiInputPolicy",
         venv,
@@ -150,7 +157,7 @@ def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
         device=config.device,
         policy_kwargs=policy_kwargs(config),
         verbose=0,
-        **config.hyperparameters.model_dump(),
+        **hyperparameters,
     )
 
 

@@ -36,6 +36,9 @@ policy:
   activation: tanh
 ppo:
   learning_rate: 3.0e-4
+  learning_rate_end: 3.0e-5  # linear decay: at a constant 3e-4 a run that cleared every training
+                             # episode from 2M to 3.5M agent-steps collapsed at 3.7M (robots
+                             # jammed, then standing still) and had not recovered by 4.1M
   n_steps: 128               # per slot: rollouts of 128 x 64 = 8192 samples
   batch_size: 1024
   n_epochs: 2                # the update is ~half the time (~70 us per sample and epoch on one

@@ -319,3 +319,15 @@ def test_best_model_callback_follows_the_mean_return_across_sessions(
     second(500)  # 5.0: not better
     second(600)  # 4.5
     assert saved == [100, 200, 400]
+
+
+def test_learning_rate_decays_linearly_over_the_run(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    raw = _tiny(small_scenario, tmp_path)  # 256 agent-steps = 2 rollouts of 128
+    raw["ppo"] = {**raw["ppo"], "learning_rate": 3e-4, "learning_rate_end": 1e-5}
+    model = load_model(train(load_train_config(raw), tmp_path / "lr").model_path, "ppo")
+    assert model.lr_schedule(1.0) == pytest.approx(3e-4)
+    assert model.lr_schedule(0.0) == pytest.approx(1e-5)
+    # SB3 advances the progress after each rollout: the last update ran at progress 0
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(1e-5)
