@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from acp_env.evaluation.results import load_rows
+from acp_env.evaluation.results import experiment_rows
 from acp_env.evaluation.snapshot import SNAPSHOT_DIR, safe_name
 from acp_env.evaluation.summary import Group, group_rows, parameter_columns, student_t95
 
@@ -527,7 +527,7 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
 def plot_all(out_dir: Path | str) -> list[Path]:
     """Every figure that the results in ``out_dir`` support; returns the files written."""
     out = Path(out_dir)
-    header, rows = load_rows(out)
+    header, rows = experiment_rows(out)
     params = parameter_columns(header, rows)
     groups = group_rows(rows, params)
     plots = out / PLOTS_DIR

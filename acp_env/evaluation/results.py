@@ -50,6 +50,7 @@ __all__ = [
     "EpisodeLog",
     "ResultsError",
     "columns_for",
+    "experiment_rows",
     "format_cell",
     "grid_columns",
     "load_rows",
@@ -256,6 +257,25 @@ def load_rows(path: Path | str) -> tuple[list[str], list[dict[str, Any]]]:
         for r in raw
         if None not in r and all(v is not None for v in r.values())
     ]
+
+
+def experiment_rows(out_dir: Path | str) -> tuple[list[str], list[dict[str, Any]]]:
+    """:func:`load_rows` of ``out_dir``, restricted to the episodes of the experiment last run
+    there (``meta.json``'s ``episode_ids``): rows an edited experiment no longer has (an older
+    model, a dropped seed) stay in ``episodes.csv`` for a later ``--resume`` but are not
+    summarised or plotted. Without that list (a hand-made folder) every row counts."""
+    out = Path(out_dir)
+    header, rows = load_rows(out)
+    meta = out / "meta.json"
+    if meta.is_file():
+        try:
+            ids = json.loads(meta.read_text(encoding="utf-8")).get("episode_ids")
+        except ValueError as exc:
+            raise ResultsError(f"{meta} is not valid JSON ({exc}); rerun acp eval") from None
+        if ids is not None:
+            wanted = set(ids)
+            rows = [r for r in rows if r["episode_id"] in wanted]
+    return header, rows
 
 
 def rewrite_without(path: Path, drop_ids: set[str]) -> int:

@@ -164,7 +164,7 @@ def _package_version() -> str:
 
 
 def _meta(
-    out_dir: Path, config: ExperimentConfig, text: str, columns: list[str], n_episodes: int
+    out_dir: Path, config: ExperimentConfig, text: str, columns: list[str], ids: list[str]
 ) -> dict[str, Any]:
     import numpy
 
@@ -180,8 +180,9 @@ def _meta(
         "python": sys.version.split()[0],
         "numpy": numpy.__version__,
         "platform": platform.platform(),
-        "n_episodes": n_episodes,
+        "n_episodes": len(ids),
         "columns": columns,
+        "episode_ids": ids,  # the summary and the plots use these rows of episodes.csv only
         "runs": runs,
     }
 
@@ -318,14 +319,15 @@ def run_experiment(
     if stale:
         print(
             f"acp eval: {stale} row(s) in {out / EPISODES_FILE} are not episodes of this "
-            "experiment (it changed since); they are kept",
+            "experiment (it changed since); they are kept there but left out of the "
+            "summary and the plots",
             file=sys.stderr,
         )
     todo = [s for s in specs if s.episode_id not in done_ids]
     already = len(specs) - len(todo)
 
     (out / "experiment.yaml").write_text(text, encoding="utf-8")
-    meta = _meta(out, config, text, columns, len(specs))
+    meta = _meta(out, config, text, columns, [s.episode_id for s in specs])
     run_entry: dict[str, Any] = {
         "started": _now(),
         "backend": backend,

@@ -25,7 +25,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from acp_env.evaluation.results import METRIC_COLUMNS, format_cell, grid_columns, load_rows
+from acp_env.evaluation.results import (
+    METRIC_COLUMNS,
+    experiment_rows,
+    format_cell,
+    grid_columns,
+)
 
 __all__ = [
     "BINARY_METRICS",
@@ -269,7 +274,7 @@ def _markdown(groups: Sequence[Group], grid: Sequence[str], title: str) -> str:
 def write_summary(out_dir: Path | str) -> tuple[Path, Path]:
     """Write ``summary.csv`` and ``summary.md`` from ``out_dir/episodes.csv``; return the paths."""
     out = Path(out_dir)
-    header, rows = load_rows(out)
+    header, rows = experiment_rows(out)
     grid = parameter_columns(header, rows)
     groups = group_rows(rows, grid)
     head, table = summary_table(groups, grid)

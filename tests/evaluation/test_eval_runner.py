@@ -3,6 +3,7 @@ interruption by Ctrl-C and by kill."""
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import shutil
@@ -213,3 +214,27 @@ def test_cli_exit_status_1_when_episodes_failed(
     monkeypatch.setattr(runner, "run_experiment", fake)
     assert main(["eval", "smoke", "--out", str(tmp_path), "--no-progress"]) == 1
     assert "1 episode(s) failed" in capsys.readouterr().err
+
+
+def test_rows_an_edited_experiment_dropped_stay_on_disk_but_out_of_the_summary(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """Rows the experiment no longer has (here a dropped seed; equally an older model) are kept
+    for a later --resume but not averaged into the summary."""
+    out = tmp_path / "run"
+    run_experiment(quick_experiment(3, max_time=1.0), out, workers=1, progress=False)
+    report = run_experiment(
+        quick_experiment(2, max_time=1.0), out, workers=1, resume=True, progress=False
+    )
+    assert report.ran == 0 and report.already_done == 2
+    assert "not episodes of this experiment" in capsys.readouterr().err
+    assert len(load_rows(out)[1]) == 3  # kept on disk
+    with (out / "summary.csv").open() as f:
+        (line,) = list(csv.DictReader(f))
+    assert line["n"] == "2"
+    back = run_experiment(
+        quick_experiment(3, max_time=1.0), out, workers=1, resume=True, progress=False
+    )
+    assert back.ran == 0  # the kept row serves again
+    with (out / "summary.csv").open() as f:
+        assert next(csv.DictReader(f))["n"] == "3"
