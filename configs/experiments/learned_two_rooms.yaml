@@ -1,15 +1,20 @@
 # A learned policy beside the scripted ones on two_rooms (issue 5): PPO with parameter sharing
 # (configs/train/ppo_two_rooms.yaml) against random, lawnmower, pf_nodwaa and pf_dwaa on 20
-# held-out seeds (training uses seeds from 0 and evaluates on 1,000,000+; these start at 2,000,000).
-# Train first, then evaluate (the model path is relative to the working directory):
-#   acp train configs/train/ppo_two_rooms.yaml --out runs/ppo
+# held-out seeds (training starts its copies from seed 0 and evaluates on 1,000,000+; these start
+# at 2,000,000). The model is the one shipped in models/ppo_two_rooms/: the final model.zip and
+# policy.json of `acp train configs/train/ppo_two_rooms.yaml --out runs/ppo` (10M agent-steps).
+# Paths are relative to the working directory, so run from the repository root:
 #   acp eval configs/experiments/learned_two_rooms.yaml --out runs/learned_two_rooms
+# To evaluate a model of your own, copy this file and point `model:` at it (runs/ppo/best or
+# runs/ppo/model.zip). The PPO policy acts with its mean action (`ppo`) and, seeded per episode,
+# by sampling from its action distribution as in training (`ppo_sampled`).
 name: learned_two_rooms
 description: "two_rooms: PPO (shared policy) vs random, lawnmower, pf_nodwaa, pf_dwaa, 20 held-out seeds"
 scenarios:
   - {name: two_rooms}
 methods:
-  - {name: sb3, label: ppo, model: runs/ppo/model.zip}
+  - {name: sb3, label: ppo, model: models/ppo_two_rooms}
+  - {name: sb3, label: ppo_sampled, model: models/ppo_two_rooms, deterministic: false}
   - {name: random}
   - {name: lawnmower}
   - {name: pf_nodwaa, horizon: 20}
