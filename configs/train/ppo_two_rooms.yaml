@@ -2,11 +2,9 @@
 # shared policy over the shared-PF belief raster + own state (BeliefCNN), every robot gets the
 # team reward. Evaluated every 1M agent-steps against PF-DWAA on 5 held-out seeds.
 #
-# Wall time on this 2-vCPU machine: PPO learns at ~2,800-3,200 agent-steps/s in-process
-# (`acp bench`, train_agent_steps_per_s), so 10M agent-steps take ~55-60 min, plus ~5 min of
-# evaluations (10 x 5 episodes of 3000 steps, ~25 s each round; PF-DWAA once, ~40 s): about an
-# hour. Measured on a 300k-step run of this file: 303k agent-steps in 236 s wall, 109 s of which
-# were the three evaluations and the PF-DWAA reference.
+# Wall time on this 2-vCPU machine: the shipped model (models/ppo_two_rooms) came from this file
+# in 4,031 s (67 min): 10.0M agent-steps at 2,495 agent-steps/s, the ten evaluations and the
+# PF-DWAA reference included. `acp bench` (train_agent_steps_per_s) measures the learning speed.
 name: ppo_two_rooms
 description: "PPO, 4 robots sharing one policy, two_rooms (paper V-A), about an hour on 2 vCPUs"
 algorithm: ppo
