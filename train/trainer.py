@@ -62,8 +62,8 @@ from train.vec_env import SharedPolicyVecEnv, SubprocSharedPolicyVecEnv
 __all__ = ["TrainResult", "build_model", "latest_checkpoint", "make_vec_env", "train"]
 
 CONFIG_FILE = "config.yaml"
-# fields a resumed run may change: they do not change what is learned
 BEST_DIR = "best"
+# fields a resumed run may change: they do not change what is learned
 RESUMABLE_CHANGES = {"total_steps", "eval", "checkpoint", "progress_bar", "description"}
 
 
