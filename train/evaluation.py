@@ -106,30 +106,34 @@ class Evaluator:
         self.config = config
         self.model = model
         self.path = out_dir / EVAL_FILE
-        self.reference = self._saved_reference()
+        saved = self._saved_rows()
+        self.reference = self._saved_reference(saved)
         self.last: dict[str, float] = {}
         self.on_best = on_best
-        self.best = self._best_so_far()
+        self.best = self._best_so_far(saved)
 
-    def _best_so_far(self) -> float:
-        """The best mean team return of the learned team in ``eval.csv`` (-inf: none yet)."""
+    def _saved_rows(self) -> list[dict[str, str]]:
+        """The rows of ``eval.csv`` from earlier sessions of this run (none for a new run)."""
         if not self.path.is_file():
-            return -math.inf
-        returns: dict[str, list[float]] = {}
+            return []
         with self.path.open(newline="", encoding="utf-8") as f:
-            for r in csv.DictReader(f):
-                if r["method"] == "sb3":
-                    returns.setdefault(r["num_timesteps"], []).append(_number(r["team_return"]))
+            return list(csv.DictReader(f))
+
+    @staticmethod
+    def _best_so_far(saved: list[dict[str, str]]) -> float:
+        """The best mean team return of the learned team in ``saved`` (-inf: none yet)."""
+        returns: dict[str, list[float]] = {}
+        for r in saved:
+            if r["method"] == "sb3":
+                returns.setdefault(r["num_timesteps"], []).append(_number(r["team_return"]))
         return max((float(np.mean(v)) for v in returns.values()), default=-math.inf)
 
-    def _saved_reference(self) -> list[dict[str, Any]] | None:
+    def _saved_reference(self, saved: list[dict[str, str]]) -> list[dict[str, Any]] | None:
         """The reference's rows of an earlier session of this run (it is deterministic)."""
         name, seeds = self.config.eval.reference, self._seeds()
-        if name is None or not self.path.is_file():
+        if name is None:
             return None
-        with self.path.open(newline="", encoding="utf-8") as f:
-            rows = [r for r in csv.DictReader(f) if r["method"] == name]
-        by_seed = {int(r["seed"]): r for r in rows}
+        by_seed = {int(r["seed"]): r for r in saved if r["method"] == name}
         if any(s not in by_seed for s in seeds):
             return None
         return [
