@@ -1,6 +1,6 @@
 # Two commands do all the set-up on a fresh machine:
 #   make demo   create .venv, install acp, run `acp demo`
-#   make test   create .venv, install acp with the dev/train/ray extras, run lint + type checks + tests
+#   make test   create .venv, install acp with the dev/eval/train/ray extras, run lint + type checks + tests
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -22,7 +22,7 @@ $(VENV)/.installed: $(VENV)/bin/python pyproject.toml constraints.txt
 
 $(VENV)/.installed-dev: $(VENV)/.installed
 	$(PIP_INSTALL) torch==2.13.0
-	$(PIP_INSTALL) -e ".[dev,train,ray]"
+	$(PIP_INSTALL) -e ".[dev,eval,train,ray]"
 	touch $@
 
 install: $(VENV)/.installed
@@ -34,8 +34,8 @@ demo: install
 test: install-dev lint pytest
 
 lint: install-dev
-	$(VENV)/bin/ruff check acp_env baselines train tests
-	$(VENV)/bin/ruff format --check acp_env baselines train tests
+	$(VENV)/bin/ruff check acp_env acp_eval acp_bench baselines train tests
+	$(VENV)/bin/ruff format --check acp_env acp_eval acp_bench baselines train tests
 	$(VENV)/bin/mypy
 
 pytest: install-dev

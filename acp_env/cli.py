@@ -1,8 +1,9 @@
-"""The ``acp`` command line: demo, render, bench, eval, plot, and commands of other packages.
+"""The ``acp`` command line: ``demo`` and ``render`` of the env, and the commands of other packages.
 
 Other packages add subcommands through the entry-point group ``acp_env.commands`` (a callable
 that receives argparse's subparsers and registers its parser with ``set_defaults(func=...)``,
-``func(args) -> int``); ``acp train`` comes from ``train`` this way.
+``func(args) -> int``); ``acp eval``/``acp plot`` come from
+``acp_eval``, ``acp bench`` from ``acp_bench`` and ``acp train`` from ``train`` this way.
 
 Every subcommand turns bad input (a bad scenario field, an unknown method) into one clean
 message on stderr and exit status 2, never a traceback.
@@ -133,70 +134,6 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_bench(args: argparse.Namespace) -> int:
-    from acp_env.bench import run_bench
-
-    run_bench(quick=args.quick, out=Path(args.out) if args.out else None)
-    return 0
-
-
-def cmd_eval(args: argparse.Namespace) -> int:
-    from acp_env.evaluation.backends import BackendError
-    from acp_env.evaluation.runner import RunInterrupted, run_experiment
-
-    out = Path(args.out)
-    try:
-        report = run_experiment(
-            args.experiment,
-            out,
-            workers=args.workers,
-            backend=args.backend,
-            address=args.address,
-            resume=args.resume,
-            retry_errors=args.retry_errors,
-            traces=True if args.traces else None,
-            progress=not args.no_progress,
-            finish=not args.no_plots,
-        )
-    except RunInterrupted as stop:
-        r = stop.report
-        print(
-            f"acp eval: interrupted: {r.already_done + r.ran} of {r.total} episodes are in "
-            f"{out / 'episodes.csv'}; rerun with --resume to run the other {r.remaining}",
-            file=sys.stderr,
-        )
-        return 130
-    except BackendError as exc:
-        print(f"acp eval: error: {exc}", file=sys.stderr)
-        return 2
-    print(
-        f"acp eval: {report.ran} episode(s) run ({report.failed} failed), "
-        f"{report.already_done} already done, {report.total} in the experiment; "
-        f"{report.wall_time_s:.1f} s; results in {out}"
-    )
-    if report.failed:
-        print(
-            f"acp eval: {report.failed} episode(s) failed: see the status and message "
-            f"columns of {out / 'episodes.csv'} (--resume --retry-errors reruns them)",
-            file=sys.stderr,
-        )
-        return 1
-    return 0
-
-
-def cmd_plot(args: argparse.Namespace) -> int:
-    from acp_env.evaluation.plots import plot_all
-    from acp_env.evaluation.summary import write_summary
-
-    out = Path(args.dir)
-    csv_path, md_path = write_summary(out)
-    written = plot_all(out)
-    print(f"acp plot: {csv_path}, {md_path}")
-    for path in written:
-        print(f"  {path}")
-    return 0
-
-
 def _episode_args(p: argparse.ArgumentParser, scenario_default: str | None) -> None:
     if scenario_default is None:
         p.add_argument("scenario", help="shipped scenario name or path to a scenario YAML")
@@ -253,76 +190,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="episode.gif", help="GIF path (default: %(default)s)")
     p.set_defaults(func=cmd_render)
 
-    p = sub.add_parser("bench", help="measure env, particle filter and planner speed")
-    p.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
-    p.add_argument("--out", default=None, help="write the records as JSON to this file")
-    p.set_defaults(func=cmd_bench)
-
-    p = sub.add_parser(
-        "eval",
-        help="run an experiment: methods x scenarios x parameters x seeds",
-        description="Run every episode of EXPERIMENT (a YAML file in "
-        "configs/experiments/ or a shipped name) into DIR: "
-        "episodes.csv, summary.csv/.md and plots/.",
-        epilog="Exit status: 0 all episodes ran, 1 some episodes failed (they are "
-        "recorded with status=error), 2 bad input, 130 interrupted.",
-    )
-    p.add_argument("experiment", help="experiment YAML path or shipped name (e.g. smoke)")
-    p.add_argument("--out", required=True, metavar="DIR", help="results folder")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        metavar="N",
-        help="parallel episodes (default: the CPU cores; Ray: the cluster's CPUs)",
-    )
-    p.add_argument(
-        "--backend",
-        choices=["local", "ray"],
-        default="local",
-        help="local process pool or Ray tasks (pip install 'acp[ray]'); default: %(default)s",
-    )
-    p.add_argument(
-        "--address",
-        default=None,
-        metavar="ADDR",
-        help="Ray cluster address (default: start a local Ray)",
-    )
-    p.add_argument(
-        "--resume",
-        action="store_true",
-        help="keep the episodes already in DIR/episodes.csv and run the rest",
-    )
-    p.add_argument(
-        "--retry-errors",
-        action="store_true",
-        help="with --resume, also rerun the episodes recorded as errors",
-    )
-    p.add_argument(
-        "--traces",
-        action="store_true",
-        help="save per-step traces to DIR/traces/ (as traces: true does)",
-    )
-    p.add_argument(
-        "--no-plots",
-        action="store_true",
-        help="skip the summary, the snapshot and the plots (`acp plot DIR` draws "
-        "the summary and the plots later)",
-    )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_eval)
-
-    p = sub.add_parser(
-        "plot",
-        help="redraw an experiment's summary tables and plots",
-        description="Rewrite DIR/summary.csv, DIR/summary.md and DIR/plots/*.png "
-        "from DIR/episodes.csv (and DIR/traces, DIR/snapshots).",
-    )
-    p.add_argument("dir", metavar="DIR", help="results folder of `acp eval`")
-    p.set_defaults(func=cmd_plot)
-
-    # subcommands of other packages (e.g. `acp train` from train/), found by entry point so
-    # that acp_env imports none of them: each is a callable taking the subparsers object
+    # subcommands of other packages (eval, plot, bench, train), found by entry point so that
+    # acp_env imports none of them: each is a callable taking the subparsers object
     for ep in sorted(entry_points(group="acp_env.commands"), key=lambda e: e.name):
         ep.load()(sub)
     return parser

@@ -38,7 +38,7 @@ def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_wheel_holds_the_packages_and_every_shipped_config(wheel: Path) -> None:
     names = set(zipfile.ZipFile(wheel).namelist())
-    for package in ("acp_env", "baselines", "train"):
+    for package in ("acp_env", "acp_eval", "acp_bench", "baselines", "train"):
         assert f"{package}/__init__.py" in names
     for folder in ("scenarios", "experiments", "train"):
         shipped = {p.name for p in (REPO / "configs" / folder).glob("*.yaml")}
@@ -80,3 +80,23 @@ def test_installed_wheel_loads_scenarios_outside_the_repo(wheel: Path, tmp_path:
         "two_rooms",
         str(len(list((REPO / "configs" / "scenarios").glob("*.yaml")))),
     ]
+
+
+def test_the_env_imports_no_tooling() -> None:
+    """One-way imports: stepping the env loads neither the suite, the benchmarks, the planners,
+    the trainer nor their heavy dependencies (plots, progress bars, torch)."""
+    code = "; ".join(
+        [
+            "import sys, acp_env",
+            "env = acp_env.parallel_env('two_rooms')",
+            "env.reset(seed=0)",
+            "env.step({a: env.action_space(a).sample() for a in env.agents})",
+            "bad = ('acp_eval', 'acp_bench', 'baselines', 'train', 'matplotlib', 'tqdm', 'torch')",
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in bad))",
+        ]
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=False
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[]"

@@ -15,8 +15,8 @@ from typing import Any
 
 import pytest
 
+import acp_bench.harness
 import acp_env
-import acp_env.bench
 import acp_env.cli
 import acp_env.policies
 from acp_env.config import ScenarioConfig
@@ -44,7 +44,7 @@ def _with_declared(real: Any) -> Any:
 
 @pytest.fixture
 def declared(monkeypatch: pytest.MonkeyPatch) -> None:
-    for module in (acp_env.cli, acp_env.policies, acp_env.bench):
+    for module in (acp_env.cli, acp_env.policies, acp_bench.harness):
         monkeypatch.setattr(module, "entry_points", _with_declared(module.entry_points))
 
 
@@ -97,7 +97,7 @@ def test_acp_train_bad_input_is_one_line_exit_2(
 
 
 def test_bench_suite_is_discovered(declared: None) -> None:
-    suites = acp_env.bench.discover_suites()
+    suites = acp_bench.harness.discover_suites()
     assert "train" in suites
     from train.bench import run
 

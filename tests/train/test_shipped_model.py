@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import acp_env
-from acp_env.evaluation.config import load_experiment
 from acp_env.policies import make_policy
 from acp_env.rollout import run_episode
+from acp_eval.config import load_experiment
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 

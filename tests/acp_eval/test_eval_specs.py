@@ -6,8 +6,8 @@ import dataclasses
 
 import pytest
 
-from acp_env.evaluation.config import ExperimentConfig, load_experiment
-from acp_env.evaluation.specs import EpisodeSpec, episode_id, expand
+from acp_eval.config import ExperimentConfig, load_experiment
+from acp_eval.specs import EpisodeSpec, episode_id, expand
 
 
 def experiment(**changes: object) -> ExperimentConfig:

@@ -31,9 +31,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acp_env.env import ACPParallelEnv
-from acp_env.evaluation.results import METRIC_COLUMNS, spec_columns
-from acp_env.evaluation.specs import EpisodeSpec
 from acp_env.maps import FloorPlan
+from acp_eval.results import METRIC_COLUMNS, spec_columns
+from acp_eval.specs import EpisodeSpec
 
 __all__ = [
     "EpisodeOutcome",

@@ -12,15 +12,9 @@ import numpy as np
 import pytest
 
 import acp_env
+from acp_bench.harness import discover_suites, record, run_bench, run_suites
+from acp_bench.suites import dense_pf_step, dense_update
 from acp_env.belief import ParticleFilter
-from acp_env.bench import (
-    dense_pf_step,
-    dense_update,
-    discover_suites,
-    record,
-    run_bench,
-    run_suites,
-)
 from acp_env.config import SensorConfig
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
@@ -172,8 +166,10 @@ def test_failing_suites_become_error_records() -> None:
 
 
 def test_discovered_suites_are_callables() -> None:
+    """Every package's suites, the env's own included, come in through the one entry point."""
     suites = discover_suites()
     assert list(suites) == sorted(suites)
+    assert {"env", "particle_filter", "memory", "evaluation", "baselines", "train"} <= set(suites)
     assert all(callable(s) for s in suites.values())
 
 

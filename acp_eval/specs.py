@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from acp_env.config import ScenarioConfig, ScenarioError, load_scenario
-from acp_env.evaluation.config import ExperimentConfig, ExperimentError, MethodEntry, ScenarioEntry
+from acp_eval.config import ExperimentConfig, ExperimentError, MethodEntry, ScenarioEntry
 
 __all__ = [
     "EpisodeSpec",

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from acp_env.evaluation.results import (
+from acp_eval.results import (
     METRIC_COLUMNS,
     EpisodeLog,
     columns_for,

@@ -1,10 +1,10 @@
-"""Helpers shared by the evaluation tests (a plain module: tests/evaluation is on sys.path)."""
+"""Helpers shared by the evaluation tests (a plain module: tests/acp_eval is on sys.path)."""
 
 from __future__ import annotations
 
 import json
 
-from acp_env.evaluation.results import TIMING_COLUMNS
+from acp_eval.results import TIMING_COLUMNS
 
 
 def comparable(rows: list[dict[str, str]]) -> dict[str, dict[str, object]]:

@@ -20,14 +20,14 @@ points; nothing here imports another package of the project.
 
 from __future__ import annotations
 
-from acp_env.evaluation.config import (
+from acp_eval.config import (
     ExperimentConfig,
     ExperimentError,
     list_experiments,
     load_experiment,
 )
-from acp_env.evaluation.results import ResultsError, load_rows
-from acp_env.evaluation.runner import RunInterrupted, RunReport, run_experiment
+from acp_eval.results import ResultsError, load_rows
+from acp_eval.runner import RunInterrupted, RunReport, run_experiment
 
 __all__ = [
     "ExperimentConfig",

@@ -38,9 +38,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from acp_env.evaluation.results import experiment_rows
-from acp_env.evaluation.snapshot import SNAPSHOT_DIR, safe_name
-from acp_env.evaluation.summary import Group, group_rows, parameter_columns, student_t95
+from acp_eval.results import experiment_rows
+from acp_eval.snapshot import SNAPSHOT_DIR, safe_name
+from acp_eval.summary import Group, group_rows, parameter_columns, student_t95
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -390,7 +390,7 @@ def plot_traces(
 
 
 def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
-    """Draw a snapshot saved by :func:`acp_env.evaluation.snapshot.capture_snapshot`."""
+    """Draw a snapshot saved by :func:`acp_eval.snapshot.capture_snapshot`."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle, Rectangle
 

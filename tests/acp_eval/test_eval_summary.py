@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acp_env.evaluation.plots import plot_all
-from acp_env.evaluation.results import EpisodeLog, columns_for, load_rows
-from acp_env.evaluation.summary import group_rows, metric_stats, parameter_columns, write_summary
+from acp_eval.plots import plot_all
+from acp_eval.results import EpisodeLog, columns_for, load_rows
+from acp_eval.summary import group_rows, metric_stats, parameter_columns, write_summary
 
 
 def test_student_t_interval() -> None:

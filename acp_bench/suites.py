@@ -1,8 +1,8 @@
-"""``acp bench``: speed and memory figures of the env core, with a peer and a reference beside them.
+"""The env's own ``acp bench`` suites: env steps beside MPE2, the particle filter beside a dense
+reference, and the memory of one env.
 
-Every figure is a record ``{"name": str, "value": float, "unit": str, "params": {...}}``; the
-names and params are stable across versions (DESIGN.md, "Benchmark output"). The first record is
-``machine`` (value 0, the machine in ``params``), so a JSON file says where it was measured.
+Registered in the entry-point group ``acp_env.benchmarks`` (names ``env``, ``particle_filter``,
+``memory``) like every other suite; records as in :mod:`acp_bench.harness`.
 
 ============================  ======  ============================================================
 name                          unit    what
@@ -11,15 +11,14 @@ env_steps_per_s               1/s     ``ACPParallelEnv.step`` on two_rooms, 4 ro
                                       2000 particles (obs, rewards, infos included)
 mpe2_simple_spread_steps_     1/s     MPE2 ``simple_spread_v3`` parallel env, N = 4 agents,
 per_s                                 continuous actions, measured the same way in the same run
-env_steps_per_s_over_mpe2     ratio   ours / MPE2 at N = 1000 (target >= 2)
+env_steps_per_s_over_mpe2     ratio   ours / MPE2 at N = 1000
 pf_step_us                    µs      one ``ParticleFilter.step`` (predict, update, resample),
                                       N = 1000 / 2000 / 5000, 4 robots, negative readings;
                                       ``stat`` = median | p95 over single steps
 pf_step_dense_reference_us    µs      the same step computed densely (:func:`dense_pf_step`)
-pf_step_over_dense            ratio   median PF step / median dense step (target <= 0.25 at 2000)
+pf_step_over_dense            ratio   median PF step / median dense step
 env_memory_bytes              B       one env instance, constructed and reset in a fresh process
                                       (``method`` = tracemalloc_peak | tracemalloc_retained)
-suite_error                   -       a suite that raised: ``params`` = {suite, error}
 ============================  ======  ============================================================
 
 How it is measured: ``time.perf_counter`` around the measured calls only, a warm-up first, then
@@ -27,10 +26,6 @@ several repeats, medians reported. Env actions are pre-drawn uniform random acti
 cycled through), so action sampling is not counted; resets at the end of an episode happen off
 the clock. Our env and MPE2 are measured in alternating blocks, and so are the PF and its dense
 reference, so that load on a shared machine hits both alike.
-
-Other packages add figures through the entry-point group ``acp_env.benchmarks``: each entry
-loads a callable ``(quick: bool) -> list[dict]`` of records of this shape; they run after the
-built-in suites in sorted name order, and a suite that raises becomes a ``suite_error`` record.
 """
 
 from __future__ import annotations
@@ -40,44 +35,33 @@ import gc
 import io
 import json
 import math
-import os
-import platform
 import pstats
 import statistics
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
-from importlib.metadata import PackageNotFoundError, entry_points, version
-from pathlib import Path
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 import acp_env
+from acp_bench.harness import Record, record
 from acp_env.belief import ParticleFilter, systematic_resample
-from acp_env.evaluation import bench as eval_bench
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
 
 __all__ = [
-    "ENTRY_POINT_GROUP",
+    "bench_env",
+    "bench_memory",
+    "bench_pf",
     "dense_pf_step",
     "dense_predict",
     "dense_update",
-    "discover_suites",
-    "format_table",
-    "machine_info",
     "profile_env",
-    "run_bench",
-    "run_suites",
 ]
 
-ENTRY_POINT_GROUP = "acp_env.benchmarks"
-
-Record = dict[str, Any]
-Suite = Callable[[bool], list[Record]]
 FloatArray = NDArray[np.float64]
 
 SCENARIO = "two_rooms"
@@ -86,84 +70,6 @@ ENV_PARTICLES = (1000, 2000)
 PF_PARTICLES = (1000, 2000, 5000)
 MPE2_MAX_CYCLES = 25  # simple_spread's default episode length [steps]
 MEMORY_SCENARIOS = ("two_rooms", "hospital")
-# the issue's targets: name -> (params that select the record, comparison, bound)
-TARGETS: dict[str, tuple[dict[str, Any], str, float]] = {
-    "env_steps_per_s_over_mpe2": ({"n_particles": 1000}, ">=", 2.0),
-    "pf_step_over_dense": ({"n_particles": 2000}, "<=", 0.25),
-}
-
-
-def record(name: str, value: float, unit: str, **params: Any) -> Record:
-    """One benchmark record (the JSON shape of DESIGN.md, "Benchmark output")."""
-    return {"name": name, "value": float(value), "unit": unit, "params": params}
-
-
-def _check_record(rec: Any) -> Record:
-    if not isinstance(rec, dict) or set(rec) != {"name", "value", "unit", "params"}:
-        raise ValueError(
-            f"a benchmark record must be a dict with keys name, value, unit, params; got {rec!r}"
-        )
-    if (
-        not isinstance(rec["name"], str)
-        or not isinstance(rec["unit"], str)
-        or not isinstance(rec["params"], dict)
-    ):
-        raise ValueError(f"record {rec!r}: name and unit must be str, params a dict")
-    value = float(rec["value"])
-    if not math.isfinite(value):
-        raise ValueError(f"record {rec['name']!r}: value must be finite, got {value}")
-    # params as they will read back from the JSON file (numpy scalars -> numbers, tuples -> lists)
-    params = json.loads(json.dumps(rec["params"], default=_to_builtin))
-    return {"name": rec["name"], "value": value, "unit": rec["unit"], "params": params}
-
-
-def _to_builtin(obj: Any) -> Any:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"params value {obj!r} of type {type(obj).__name__} is not JSON-serialisable")
-
-
-# ---------------------------------------------------------------------- machine
-
-
-def _version(package: str) -> str:
-    try:
-        return version(package)
-    except PackageNotFoundError:
-        return "not installed"
-
-
-def _cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def machine_info() -> dict[str, Any]:
-    """Where the figures were measured: CPU, OS, Python and the versions that matter."""
-    affinity = getattr(os, "sched_getaffinity", None)
-    return {
-        "cpu_count": os.cpu_count(),
-        "cpus_usable": len(affinity(0)) if affinity is not None else os.cpu_count(),
-        "cpu_model": _cpu_model(),
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "scipy": _version("scipy"),
-        "pymunk": _version("pymunk"),
-        "pettingzoo": _version("pettingzoo"),
-        "mpe2": _version("mpe2"),
-        "acp": acp_env.__version__,
-    }
 
 
 # ---------------------------------------------------------------------- env vs MPE2
@@ -468,7 +374,7 @@ def bench_memory(quick: bool) -> list[Record]:
 
     tracemalloc sees Python objects and numpy buffers, not pymunk's C allocations.
     """
-    code = f"from acp_env.bench import _memory_child; _memory_child({list(MEMORY_SCENARIOS)!r})"
+    code = f"from acp_bench.suites import _memory_child; _memory_child({list(MEMORY_SCENARIOS)!r})"
     proc = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=600, check=False
     )
@@ -519,123 +425,3 @@ def profile_env(n_steps: int = 1000, n_particles: int = 1000, top: int = 12) -> 
     buf = io.StringIO()
     pstats.Stats(profiler, stream=buf).sort_stats("tottime").print_stats(top)
     return buf.getvalue()
-
-
-# ---------------------------------------------------------------------- suites and output
-
-BUILTIN_SUITES: dict[str, Suite] = {
-    "env": bench_env,
-    "particle_filter": bench_pf,
-    "memory": bench_memory,
-    "evaluation": eval_bench.run,
-}
-
-
-def discover_suites() -> dict[str, Suite]:
-    """Suites registered by installed packages (group ``acp_env.benchmarks``), sorted by name.
-
-    An entry point that fails to load becomes a suite that raises, so it is reported, not fatal.
-    """
-    suites: dict[str, Suite] = {}
-    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
-        try:
-            suites[ep.name] = ep.load()
-        except Exception as exc:  # a broken plugin must not stop the benchmark
-            suites[ep.name] = _failing_suite(exc)
-    return suites
-
-
-def _failing_suite(exc: Exception) -> Suite:
-    def suite(quick: bool) -> list[Record]:
-        raise RuntimeError(f"could not load the suite: {type(exc).__name__}: {exc}")
-
-    return suite
-
-
-def run_suites(suites: Mapping[str, Suite], quick: bool) -> list[Record]:
-    """Run each suite in order; one that raises or returns bad records yields ``suite_error``."""
-    out: list[Record] = []
-    for name, suite in suites.items():
-        t0 = time.perf_counter()
-        try:
-            records = suite(quick)
-            if not isinstance(records, list):
-                raise TypeError(
-                    f"a suite must return a list of records, got {type(records).__name__}"
-                )
-            out.extend([_check_record(r) for r in records])  # all or nothing
-        except Exception as exc:  # report and carry on with the other suites
-            message = f"{type(exc).__name__}: {exc}"
-            print(f"  suite {name}: ERROR {message}", flush=True)
-            out.append(record("suite_error", 0.0, "-", suite=name, error=message))
-        else:
-            print(
-                f"  suite {name}: {len(records)} records in {time.perf_counter() - t0:.1f} s",
-                flush=True,
-            )
-    return out
-
-
-def _target_note(rec: Record) -> str:
-    target = TARGETS.get(rec["name"])
-    if target is None:
-        return ""
-    where, op, bound = target
-    if any(rec["params"].get(k) != v for k, v in where.items()):
-        return ""
-    met = rec["value"] >= bound if op == ">=" else rec["value"] <= bound
-    return f"target {op} {bound:g}: {'met' if met else 'NOT met'}"
-
-
-def _format_value(value: float) -> str:
-    if value == 0 or not math.isfinite(value):
-        return f"{value:g}"
-    if abs(value) >= 1e4:
-        return f"{value:,.0f}"
-    return f"{value:.4g}"
-
-
-def format_table(records: Sequence[Record]) -> str:
-    """A plain-text table: name, params, value, unit (and a target note where there is one)."""
-    rows = [("name", "params", "value", "unit", "")]
-    for rec in records:
-        if rec["name"] == "machine":
-            continue
-        params = ", ".join(f"{k}={v}" for k, v in rec["params"].items())
-        rows.append(
-            (rec["name"], params, _format_value(rec["value"]), rec["unit"], _target_note(rec))
-        )
-    widths = [max(len(row[i]) for row in rows) for i in range(4)]
-    lines = []
-    for i, row in enumerate(rows):
-        lines.append(
-            f"{row[0]:<{widths[0]}}  {row[1]:<{widths[1]}}  {row[2]:>{widths[2]}}  "
-            f"{row[3]:<{widths[3]}}  {row[4]}".rstrip()
-        )
-        if i == 0:
-            lines.append("  ".join("-" * w for w in widths))
-    return "\n".join(lines)
-
-
-def run_bench(quick: bool = False, out: Path | None = None) -> list[Record]:
-    """Run the built-in suites, then every ``acp_env.benchmarks`` suite; print and return them.
-
-    ``quick`` runs tiny budgets (a smoke run of a few seconds); ``out`` also writes the records
-    as a JSON list.
-    """
-    info = machine_info()
-    print(
-        f"acp bench{' --quick' if quick else ''}: "
-        + ", ".join(f"{k} {v}" for k, v in info.items()),
-        flush=True,
-    )
-    records = [record("machine", 0.0, "-", **info)]
-    records += run_suites(BUILTIN_SUITES, quick)
-    records += run_suites(discover_suites(), quick)
-    print(format_table(records), flush=True)
-    if out is not None:
-        path = Path(out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(records, indent=2) + "\n", encoding="utf-8")
-        print(f"records written to {path}", flush=True)
-    return records

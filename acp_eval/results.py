@@ -8,7 +8,7 @@ line, so one row is one line.
 Columns, in order:
 
 =====================  ==========================================================================
-spec                   ``episode_id`` (stable hash, see :mod:`~acp_env.evaluation.specs`),
+spec                   ``episode_id`` (stable hash, see :mod:`~acp_eval.specs`),
                        ``status`` (ok | error), ``scenario`` and ``method`` (labels), ``policy``
                        (registered name), ``mode``, ``seed``, ``n_robots``, ``n_particles``,
                        ``horizon`` (the method option, blank if not given), ``sigma`` (the PF's
@@ -38,8 +38,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from acp_env.evaluation.config import SPEC_COLUMNS, TAIL_COLUMNS
-from acp_env.evaluation.specs import EpisodeSpec
+from acp_eval.config import SPEC_COLUMNS, TAIL_COLUMNS
+from acp_eval.specs import EpisodeSpec
 
 __all__ = [
     "EPISODES_FILE",

@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from acp_env.evaluation.config import ExperimentConfig, ExperimentError
-from acp_env.evaluation.specs import EpisodeSpec
+from acp_eval.config import ExperimentConfig, ExperimentError
+from acp_eval.specs import EpisodeSpec
 
 __all__ = ["SNAPSHOT_DIR", "capture_snapshot", "safe_name", "snapshot_spec"]
 

@@ -1,7 +1,7 @@
 """Where episodes run: a local process pool or Ray core tasks. Both yield outcomes as they finish.
 
 A backend takes the specs still to run and an episode function (``spec -> EpisodeOutcome``,
-:func:`acp_env.evaluation.episode.run_spec` unless a test injects another) and yields one outcome
+:func:`acp_eval.episode.run_spec` unless a test injects another) and yields one outcome
 per spec in completion order. At most ``2 × workers`` (local) or ``workers`` (Ray) episodes are
 in flight, so an interruption (``KeyboardInterrupt``) stops the submitting at once; the backend
 then cancels what is queued and stops the workers, and the episodes that were running are lost
@@ -32,8 +32,8 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Literal
 
-from acp_env.evaluation.episode import EpisodeOutcome, error_outcome
-from acp_env.evaluation.specs import EpisodeSpec
+from acp_eval.episode import EpisodeOutcome, error_outcome
+from acp_eval.specs import EpisodeSpec
 
 __all__ = [
     "BACKENDS",

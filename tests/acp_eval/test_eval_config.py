@@ -9,14 +9,14 @@ from pathlib import Path
 import pytest
 
 from acp_env.cli import main
-from acp_env.evaluation.config import (
+from acp_env.policies import available_policies
+from acp_eval.config import (
     ExperimentError,
     is_scenario_key,
     list_experiments,
     load_experiment,
 )
-from acp_env.evaluation.specs import expand
-from acp_env.policies import available_policies
+from acp_eval.specs import expand
 
 SHIPPED = {
     "smoke",

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 import acp_env
-from acp_env.evaluation.config import load_experiment
-from acp_env.evaluation.episode import TraceRecorder, guard_rooms, guards_distinct_doors, run_spec
-from acp_env.evaluation.results import METRIC_COLUMNS, SPEC_COLUMNS
-from acp_env.evaluation.specs import EpisodeSpec, expand
 from acp_env.maps import FloorPlan
+from acp_eval.config import load_experiment
+from acp_eval.episode import TraceRecorder, guard_rooms, guards_distinct_doors, run_spec
+from acp_eval.results import METRIC_COLUMNS, SPEC_COLUMNS
+from acp_eval.specs import EpisodeSpec, expand
 
 
 def floorplan(name: str) -> FloorPlan:

@@ -1,6 +1,6 @@
 """``summary.csv`` and ``summary.md``: statistics per (scenario, method, mode, grid point).
 
-For every metric of :data:`~acp_env.evaluation.results.METRIC_COLUMNS`, over the ``ok`` episodes
+For every metric of :data:`~acp_eval.results.METRIC_COLUMNS`, over the ``ok`` episodes
 of a group where the metric is defined (finite): ``n``, ``mean``, ``std`` (sample, ddof = 1),
 ``median`` and a 95 % confidence interval of the mean — Student's t for continuous metrics, the
 Wilson score interval for the 0/1 ones (``success``, ``guards_distinct_doors``). So a completion
@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from acp_env.evaluation.results import (
+from acp_eval.results import (
     METRIC_COLUMNS,
     experiment_rows,
     format_cell,

@@ -33,8 +33,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from acp_env.evaluation.config import load_experiment
-from acp_env.evaluation.runner import run_experiment
+from acp_eval.config import load_experiment
+from acp_eval.runner import run_experiment
 
 __all__ = ["run", "time_run"]
 

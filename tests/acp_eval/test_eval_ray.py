@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from acp_env.evaluation.results import read_raw
-from acp_env.evaluation.runner import run_experiment
+from acp_eval.results import read_raw
+from acp_eval.runner import run_experiment
 
 ray = pytest.importorskip("ray")
 

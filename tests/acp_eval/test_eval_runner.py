@@ -17,11 +17,11 @@ import pytest
 from eval_helpers import comparable
 
 from acp_env.cli import main
-from acp_env.evaluation.config import load_experiment
-from acp_env.evaluation.episode import EpisodeOutcome, run_spec
-from acp_env.evaluation.results import load_rows, read_raw, repair
-from acp_env.evaluation.runner import run_experiment
-from acp_env.evaluation.specs import EpisodeSpec, expand
+from acp_eval.config import load_experiment
+from acp_eval.episode import EpisodeOutcome, run_spec
+from acp_eval.results import load_rows, read_raw, repair
+from acp_eval.runner import run_experiment
+from acp_eval.specs import EpisodeSpec, expand
 
 
 def failing_on_seed_1(spec: EpisodeSpec) -> EpisodeOutcome:
@@ -206,7 +206,7 @@ def test_an_interrupted_run_keeps_a_valid_file_and_resumes(tmp_path: Path, sig: 
 def test_cli_exit_status_1_when_episodes_failed(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
 ) -> None:
-    from acp_env.evaluation import runner
+    from acp_eval import runner
 
     def fake(*args: object, **kwargs: object) -> runner.RunReport:
         return runner.RunReport(tmp_path, total=3, already_done=0, ran=3, failed=1)

@@ -1,19 +1,19 @@
 """``acp eval``: run an experiment into a results folder, resumably, then summarise and plot.
 
->>> from acp_env.evaluation import run_experiment
+>>> from acp_eval import run_experiment
 >>> report = run_experiment("configs/experiments/smoke.yaml", "runs/smoke", workers=2)
 
 The results folder ``DIR``:
 
 =======================  ========================================================================
-``episodes.csv``         one row per finished episode (:mod:`~acp_env.evaluation.results`)
+``episodes.csv``         one row per finished episode (:mod:`~acp_eval.results`)
 ``experiment.yaml``      the experiment as run (the file's text)
 ``meta.json``            package and Python versions, the machine, and one entry per run
                          (backend, workers, episodes run / failed, start and end)
 ``traces/ID.npz``        per-step traces when ``traces: true`` (or ``--traces``)
 ``snapshots/*.npz``      the data of the Fig. 2-style snapshot (``acp plot`` redraws it)
 ``summary.csv`` / .md    per (scenario, method, mode, grid point) statistics
-``plots/*.png``          the figures (:mod:`~acp_env.evaluation.plots`)
+``plots/*.png``          the figures (:mod:`~acp_eval.plots`)
 =======================  ========================================================================
 
 Order of work: validate everything first (the experiment, every scenario variant, every method
@@ -34,6 +34,7 @@ import contextlib
 import dataclasses
 import datetime
 import hashlib
+import importlib.util
 import json
 import platform
 import signal
@@ -48,10 +49,10 @@ from typing import Any
 import yaml
 
 import acp_env
-from acp_env.evaluation.backends import EpisodeFn, default_workers, run_specs
-from acp_env.evaluation.config import ExperimentConfig, ExperimentError, load_experiment
-from acp_env.evaluation.episode import EpisodeOutcome, run_spec
-from acp_env.evaluation.results import (
+from acp_eval.backends import EpisodeFn, default_workers, run_specs
+from acp_eval.config import ExperimentConfig, ExperimentError, load_experiment
+from acp_eval.episode import EpisodeOutcome, run_spec
+from acp_eval.results import (
     EPISODES_FILE,
     EpisodeLog,
     ResultsError,
@@ -60,7 +61,7 @@ from acp_env.evaluation.results import (
     repair,
     rewrite_without,
 )
-from acp_env.evaluation.specs import EpisodeSpec, expand
+from acp_eval.specs import EpisodeSpec, expand
 
 __all__ = ["RunInterrupted", "RunReport", "check_methods", "prepare", "run_experiment"]
 
@@ -254,9 +255,35 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _progress(total: int, initial: int, enabled: bool) -> Any:
-    from tqdm import tqdm
+class _LineProgress:
+    """The progress bar's interface without tqdm (an extra): one line per finished episode."""
 
+    def __init__(self, total: int, initial: int, enabled: bool) -> None:
+        self.total, self.n, self.enabled = total, initial, enabled
+        self.postfix = ""
+
+    def write(self, message: str) -> None:
+        print(message, file=sys.stderr, flush=True)
+
+    def set_postfix(self, refresh: bool = False, **values: Any) -> None:
+        self.postfix = ", ".join(f"{k}={v}" for k, v in values.items())
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+        if self.enabled:
+            tail = f" ({self.postfix})" if self.postfix else ""
+            self.write(f"episodes: {self.n}/{self.total}{tail}")
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, initial: int, enabled: bool) -> Any:
+    """A tqdm bar on stderr, or plain lines when tqdm (the ``eval`` extra) is not installed."""
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return _LineProgress(total, initial, enabled)
     return tqdm(
         total=total,
         initial=initial,
@@ -386,12 +413,23 @@ def run_experiment(
 def finish_results(
     out: Path, config: ExperimentConfig, specs: list[EpisodeSpec], verbose: bool = True
 ) -> None:
-    """Summary tables, the snapshot (if enabled) and every plot of a results folder."""
-    from acp_env.evaluation.plots import plot_all
-    from acp_env.evaluation.snapshot import capture_snapshot
-    from acp_env.evaluation.summary import write_summary
+    """Summary tables, the snapshot (if enabled) and every plot of a results folder.
+
+    Without matplotlib (the ``eval`` extra) only the summary is written, with a note saying so.
+    """
+    from acp_eval.snapshot import capture_snapshot
+    from acp_eval.summary import write_summary
 
     write_summary(out)
+    if importlib.util.find_spec("matplotlib") is None:
+        print(
+            f"acp eval: {out / 'summary.md'} written; plots skipped: matplotlib is not "
+            "installed (pip install 'acp[eval]', then `acp plot DIR`)",
+            file=sys.stderr,
+        )
+        return
+    from acp_eval.plots import plot_all
+
     if config.snapshot.enabled:
         try:
             capture_snapshot(config, specs, out)

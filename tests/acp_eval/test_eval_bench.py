@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from acp_env.evaluation import bench
+from acp_eval import bench
 
 WALL = {("local", 1): 10.0, ("local", 2): 6.0, ("ray", 2): 9.0}  # [s] per configuration
 

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acp_env.evaluation.config import ExperimentError, load_experiment
-from acp_env.evaluation.plots import plot_snapshot
-from acp_env.evaluation.snapshot import capture_snapshot, snapshot_spec
-from acp_env.evaluation.specs import expand
+from acp_eval.config import ExperimentError, load_experiment
+from acp_eval.plots import plot_snapshot
+from acp_eval.snapshot import capture_snapshot, snapshot_spec
+from acp_eval.specs import expand
 
 
 def experiment(**snapshot: object) -> dict[str, object]:

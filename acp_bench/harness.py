@@ -1,0 +1,234 @@
+"""The benchmark harness of ``acp bench``: records, suites found by entry point, the table.
+
+Every figure is a record ``{"name": str, "value": float, "unit": str, "params": {...}}``; the
+names and params are stable across versions (DESIGN.md, "Benchmark output"). The first record is
+``machine`` (value 0, the machine in ``params``), so a JSON file says where it was measured.
+
+Every suite — the env's (:mod:`acp_bench.suites`), the evaluation suite's, the planners', the
+trainer's — is registered the same way, in the entry-point group ``acp_env.benchmarks``: each
+entry loads a callable ``(quick: bool) -> list[dict]`` of records of this shape. Suites run in
+sorted name order; one that fails to load or raises becomes a ``suite_error`` record
+(``params`` = {suite, error}), so a broken plugin is reported, not fatal.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import time
+from collections.abc import Callable, Mapping, Sequence
+from importlib.metadata import PackageNotFoundError, entry_points, version
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import acp_env
+
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "TARGETS",
+    "Record",
+    "Suite",
+    "discover_suites",
+    "format_table",
+    "machine_info",
+    "record",
+    "run_bench",
+    "run_suites",
+]
+
+ENTRY_POINT_GROUP = "acp_env.benchmarks"
+
+Record = dict[str, Any]
+Suite = Callable[[bool], list[Record]]
+
+# the open targets: name -> (params that select the record, comparison, bound)
+TARGETS: dict[str, tuple[dict[str, Any], str, float]] = {
+    "env_steps_per_s_over_mpe2": ({"n_particles": 1000}, ">=", 2.0),
+    "pf_step_over_dense": ({"n_particles": 2000}, "<=", 0.25),
+}
+
+
+def record(name: str, value: float, unit: str, **params: Any) -> Record:
+    """One benchmark record (the JSON shape of DESIGN.md, "Benchmark output")."""
+    return {"name": name, "value": float(value), "unit": unit, "params": params}
+
+
+def _check_record(rec: Any) -> Record:
+    if not isinstance(rec, dict) or set(rec) != {"name", "value", "unit", "params"}:
+        raise ValueError(
+            f"a benchmark record must be a dict with keys name, value, unit, params; got {rec!r}"
+        )
+    if (
+        not isinstance(rec["name"], str)
+        or not isinstance(rec["unit"], str)
+        or not isinstance(rec["params"], dict)
+    ):
+        raise ValueError(f"record {rec!r}: name and unit must be str, params a dict")
+    value = float(rec["value"])
+    if not math.isfinite(value):
+        raise ValueError(f"record {rec['name']!r}: value must be finite, got {value}")
+    # params as they will read back from the JSON file (numpy scalars -> numbers, tuples -> lists)
+    params = json.loads(json.dumps(rec["params"], default=_to_builtin))
+    return {"name": rec["name"], "value": value, "unit": rec["unit"], "params": params}
+
+
+def _to_builtin(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"params value {obj!r} of type {type(obj).__name__} is not JSON-serialisable")
+
+
+# ---------------------------------------------------------------------- machine
+
+
+def _version(package: str) -> str:
+    try:
+        return version(package)
+    except PackageNotFoundError:
+        return "not installed"
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine_info() -> dict[str, Any]:
+    """Where the figures were measured: CPU, OS, Python and the versions that matter."""
+    affinity = getattr(os, "sched_getaffinity", None)
+    return {
+        "cpu_count": os.cpu_count(),
+        "cpus_usable": len(affinity(0)) if affinity is not None else os.cpu_count(),
+        "cpu_model": _cpu_model(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": _version("scipy"),
+        "pymunk": _version("pymunk"),
+        "pettingzoo": _version("pettingzoo"),
+        "mpe2": _version("mpe2"),
+        "acp": acp_env.__version__,
+    }
+
+
+def discover_suites() -> dict[str, Suite]:
+    """Suites registered by installed packages (group ``acp_env.benchmarks``), sorted by name.
+
+    An entry point that fails to load becomes a suite that raises, so it is reported, not fatal.
+    """
+    suites: dict[str, Suite] = {}
+    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
+        try:
+            suites[ep.name] = ep.load()
+        except Exception as exc:  # a broken plugin must not stop the benchmark
+            suites[ep.name] = _failing_suite(exc)
+    return suites
+
+
+def _failing_suite(exc: Exception) -> Suite:
+    def suite(quick: bool) -> list[Record]:
+        raise RuntimeError(f"could not load the suite: {type(exc).__name__}: {exc}")
+
+    return suite
+
+
+def run_suites(suites: Mapping[str, Suite], quick: bool) -> list[Record]:
+    """Run each suite in order; one that raises or returns bad records yields ``suite_error``."""
+    out: list[Record] = []
+    for name, suite in suites.items():
+        t0 = time.perf_counter()
+        try:
+            records = suite(quick)
+            if not isinstance(records, list):
+                raise TypeError(
+                    f"a suite must return a list of records, got {type(records).__name__}"
+                )
+            out.extend([_check_record(r) for r in records])  # all or nothing
+        except Exception as exc:  # report and carry on with the other suites
+            message = f"{type(exc).__name__}: {exc}"
+            print(f"  suite {name}: ERROR {message}", flush=True)
+            out.append(record("suite_error", 0.0, "-", suite=name, error=message))
+        else:
+            print(
+                f"  suite {name}: {len(records)} records in {time.perf_counter() - t0:.1f} s",
+                flush=True,
+            )
+    return out
+
+
+def _target_note(rec: Record) -> str:
+    target = TARGETS.get(rec["name"])
+    if target is None:
+        return ""
+    where, op, bound = target
+    if any(rec["params"].get(k) != v for k, v in where.items()):
+        return ""
+    met = rec["value"] >= bound if op == ">=" else rec["value"] <= bound
+    return f"target {op} {bound:g}: {'met' if met else 'NOT met'}"
+
+
+def _format_value(value: float) -> str:
+    if value == 0 or not math.isfinite(value):
+        return f"{value:g}"
+    if abs(value) >= 1e4:
+        return f"{value:,.0f}"
+    return f"{value:.4g}"
+
+
+def format_table(records: Sequence[Record]) -> str:
+    """A plain-text table: name, params, value, unit (and a target note where there is one)."""
+    rows = [("name", "params", "value", "unit", "")]
+    for rec in records:
+        if rec["name"] == "machine":
+            continue
+        params = ", ".join(f"{k}={v}" for k, v in rec["params"].items())
+        rows.append(
+            (rec["name"], params, _format_value(rec["value"]), rec["unit"], _target_note(rec))
+        )
+    widths = [max(len(row[i]) for row in rows) for i in range(4)]
+    lines = []
+    for i, row in enumerate(rows):
+        lines.append(
+            f"{row[0]:<{widths[0]}}  {row[1]:<{widths[1]}}  {row[2]:>{widths[2]}}  "
+            f"{row[3]:<{widths[3]}}  {row[4]}".rstrip()
+        )
+        if i == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def run_bench(quick: bool = False, out: Path | None = None) -> list[Record]:
+    """Run every ``acp_env.benchmarks`` suite; print the table and return the records.
+
+    ``quick`` runs tiny budgets (a smoke run of a few seconds); ``out`` also writes the records
+    as a JSON list.
+    """
+    info = machine_info()
+    print(
+        f"acp bench{' --quick' if quick else ''}: "
+        + ", ".join(f"{k} {v}" for k, v in info.items()),
+        flush=True,
+    )
+    records = [record("machine", 0.0, "-", **info)]
+    records += run_suites(discover_suites(), quick)
+    print(format_table(records), flush=True)
+    if out is not None:
+        path = Path(out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(records, indent=2) + "\n", encoding="utf-8")
+        print(f"records written to {path}", flush=True)
+    return records
