@@ -76,6 +76,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     """Add ``acp eval`` and ``acp plot`` to the ``acp`` parser's subparsers."""
+    _add_eval(sub)
+    _add_plot(sub)
+
+
+def _add_eval(sub: Any) -> None:
     p = sub.add_parser(
         "eval",
         help="run an experiment: methods x scenarios x parameters x seeds",
@@ -130,6 +135,8 @@ def register(sub: Any) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_eval)
 
+
+def _add_plot(sub: Any) -> None:
     p = sub.add_parser(
         "plot",
         help="redraw an experiment's summary tables and plots",

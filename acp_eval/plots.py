@@ -126,6 +126,86 @@ def _numeric(values: Sequence[Any]) -> bool:
     return all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
 
 
+def _blocks(groups: Sequence[Group]) -> dict[tuple[str, str], list[Group]]:
+    """Groups by (scenario, mode): one figure each."""
+    blocks: dict[tuple[str, str], list[Group]] = {}
+    for g in groups:
+        blocks.setdefault((g.scenario, g.mode), []).append(g)
+    return blocks
+
+
+def _varying(params: Sequence[str], members: Sequence[Group]) -> list[str]:
+    """The parameters that take more than one value within a block."""
+    return [p for p in params if len({m.params[p] for m in members}) > 1]
+
+
+def _sweep_panels(members: Sequence[Group], x: str, mode: str) -> list[str]:
+    """The metrics drawn against ``x``: the mode's main one, a second one, and (for the team
+    size) DWAA's allocation quality; only those with data."""
+    wanted = [MAIN_METRIC.get(mode, "completion_time_s"), SWEEP_SECOND.get(x, "mean_plan_ms")]
+    if x == "robots.count":
+        wanted += ["max_overlap_particles", "unassigned_particles"]
+    return [m for m in wanted if any(g.stats(m).n for g in members)]
+
+
+def _sweep_lines(members: Sequence[Group], x: str, params: Sequence[str]) -> dict[str, list[Group]]:
+    """One line per method (and value of any other parameter that varies), named for the legend."""
+    others = _varying([p for p in params if p != x], members)
+    lines: dict[str, list[Group]] = {}
+    for g in members:
+        extra = ", ".join(f"{SHORT.get(p, p)} = {g.params[p]}" for p in others)
+        lines.setdefault(g.method + (f" ({extra})" if extra else ""), []).append(g)
+    return lines
+
+
+def _draw_sweep_line(
+    ax: Axes, gs: Sequence[Group], x: str, metric: str, name: str, color: Any, label_counts: bool
+) -> None:
+    """Mean ± CI of ``metric`` against ``x``; with ``label_counts``, points where not every
+    episode has the metric are labelled k/n."""
+    gs = sorted((g for g in gs if g.params[x] is not None), key=lambda g: float(g.params[x]))
+    pts = [(float(g.params[x]), g.stats(metric), len(g.ok)) for g in gs]
+    pts = [p for p in pts if p[1].n > 0]
+    if not pts:
+        return
+    xv = np.array([p[0] for p in pts])
+    yv = np.array([p[1].mean for p in pts])
+    err = np.array([_ci(p[1]) for p in pts]).T
+    ax.errorbar(
+        xv,
+        yv,
+        yerr=err,
+        color=color,
+        marker="o",
+        markersize=4,
+        capsize=3,
+        linewidth=1.4,
+        label=name,
+    )
+    if not label_counts:
+        return
+    for xp, st, n_ok in pts:
+        if st.n < n_ok:
+            ax.annotate(
+                f"{st.n}/{n_ok}",
+                (xp, st.mean),
+                fontsize=7,
+                xytext=(3, 4),
+                textcoords="offset points",
+                color=color,
+            )
+
+
+def _figure_legend(axes: Sequence[Axes]) -> None:
+    """One legend for the figure: a panel may lack methods with no data for its metric."""
+    handles: dict[str, Any] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    if handles:
+        axes[0].legend(list(handles.values()), list(handles), fontsize=8, frameon=False)
+
+
 def plot_sweep(
     groups: Sequence[Group],
     x: str,
@@ -134,81 +214,30 @@ def plot_sweep(
 ) -> list[Path]:
     """Main metric and a second one against parameter ``x``; one file per scenario and mode."""
     written: list[Path] = []
-    blocks: dict[tuple[str, str], list[Group]] = {}
-    for g in groups:
-        blocks.setdefault((g.scenario, g.mode), []).append(g)
-    for (scenario, mode), members in blocks.items():
+    for (scenario, mode), members in _blocks(groups).items():
         xs_all = sorted(
             {g.params[x] for g in members if g.params[x] is not None},
             key=lambda v: (str(type(v)), v),
         )
         if len(xs_all) < 2 or not _numeric(xs_all):
             continue
-        main = MAIN_METRIC.get(mode, "completion_time_s")
-        wanted = [main, SWEEP_SECOND.get(x, "mean_plan_ms")]
-        if x == "robots.count":  # DWAA's allocation quality against the team size
-            wanted += ["max_overlap_particles", "unassigned_particles"]
-        panels = [m for m in wanted if any(g.stats(m).n for g in members)]
+        panels = _sweep_panels(members, x, mode)
         if not panels:
             continue
+        main = MAIN_METRIC.get(mode, "completion_time_s")
         fig = _figure(3.5 * len(panels), 3.0)
         axes = np.atleast_1d(fig.subplots(1, len(panels)))
-        lines: dict[str, list[Group]] = {}
-        others = [p for p in params if p != x]
-        for g in members:
-            extra = ", ".join(
-                f"{SHORT.get(p, p)} = {g.params[p]}"
-                for p in others
-                if len({m.params[p] for m in members}) > 1
-            )
-            lines.setdefault(g.method + (f" ({extra})" if extra else ""), []).append(g)
-        colors = _colors(len(lines))
+        lines = _sweep_lines(members, x, params)
         for ax, metric in zip(axes, panels, strict=True):
             _style(ax)
-            for (name, gs), color in zip(lines.items(), colors, strict=True):
-                gs = sorted(
-                    (g for g in gs if g.params[x] is not None), key=lambda g: float(g.params[x])
-                )
-                pts = [(float(g.params[x]), g.stats(metric), len(g.ok)) for g in gs]
-                pts = [p for p in pts if p[1].n > 0]
-                if not pts:
-                    continue
-                xv = np.array([p[0] for p in pts])
-                yv = np.array([p[1].mean for p in pts])
-                err = np.array([_ci(p[1]) for p in pts]).T
-                ax.errorbar(
-                    xv,
-                    yv,
-                    yerr=err,
-                    color=color,
-                    marker="o",
-                    markersize=4,
-                    capsize=3,
-                    linewidth=1.4,
-                    label=name,
-                )
-                if metric == main and mode != "track":
-                    for xp, st, n_ok in pts:
-                        if st.n < n_ok:
-                            ax.annotate(
-                                f"{st.n}/{n_ok}",
-                                (xp, st.mean),
-                                fontsize=7,
-                                xytext=(3, 4),
-                                textcoords="offset points",
-                                color=color,
-                            )
+            for (name, gs), color in zip(lines.items(), _colors(len(lines)), strict=True):
+                label_counts = metric == main and mode != "track"
+                _draw_sweep_line(ax, gs, x, metric, name, color, label_counts)
             ax.set_xlabel(_label(x))
             ax.set_ylabel(_label(metric))
             if all(float(v).is_integer() for v in xs_all):
                 ax.set_xticks([float(v) for v in xs_all])
-        # one legend for the figure: a panel may lack methods with no data for its metric
-        handles: dict[str, Any] = {}
-        for ax in axes:
-            for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
-                handles.setdefault(label, handle)
-        if handles:
-            axes[0].legend(list(handles.values()), list(handles), fontsize=8, frameon=False)
+        _figure_legend(list(axes))
         fig.suptitle(f"{scenario} ({mode}): mean ± 95 % CI", fontsize=10)
         name = f"{main.removesuffix('_s').removesuffix('_m')}_vs_{SLUG.get(x, safe_name(x))}"
         written.append(_save(fig, out / f"{name}_{safe_name(scenario)}_{mode}.png"))
@@ -218,16 +247,41 @@ def plot_sweep(
 # ---------------------------------------------------------------------- methods side by side
 
 
+def _bar_name(g: Group, varying: Sequence[str]) -> str:
+    """A method's bar label, with the values of the parameters that vary in its block."""
+    shown = [f"{SHORT.get(p, p)} = {g.params[p]}" for p in varying if g.params[p] is not None]
+    return g.method + (f" ({', '.join(shown)})" if shown else "")
+
+
+def _draw_bars(ax: Axes, members: Sequence[Group], metric: str, colors: list[Any]) -> None:
+    """Horizontal bars of ``metric`` (mean ± CI), each annotated with its number of episodes."""
+    rows = np.arange(len(members))
+    stats = [g.stats(metric) for g in members]
+    widths = [st.mean if st.n else 0.0 for st in stats]
+    err = np.array([_ci(st) for st in stats]).T
+    ax.barh(rows, widths, xerr=err, color=colors, capsize=2)
+    for y, st in zip(rows, stats, strict=True):
+        ax.annotate(
+            f"n={st.n}",
+            (0, y),
+            xytext=(2, 0),
+            textcoords="offset points",
+            va="center",
+            fontsize=6,
+            color="0.25",
+        )
+    ax.set_xlabel(_label(metric))
+    if metric in {"success", "guards_distinct_doors"}:
+        ax.set_xlim(0, 1.05)
+
+
 def plot_methods(groups: Sequence[Group], out: Path, params: Sequence[str] = ()) -> list[Path]:
     """Bars per group of the metrics that have data, one file per scenario and mode.
 
     A bar is a method, with the values of the ``params`` that vary within the block.
     """
     written: list[Path] = []
-    blocks: dict[tuple[str, str], list[Group]] = {}
-    for g in groups:
-        blocks.setdefault((g.scenario, g.mode), []).append(g)
-    for (scenario, mode), members in blocks.items():
+    for (scenario, mode), members in _blocks(groups).items():
         candidates = [
             MAIN_METRIC.get(mode, "completion_time_s"),
             "success",
@@ -242,41 +296,12 @@ def plot_methods(groups: Sequence[Group], out: Path, params: Sequence[str] = ())
         fig = _figure(2.4 * len(metrics) + 1.8, 0.32 * len(members) + 1.2)
         axes = np.atleast_1d(fig.subplots(1, len(metrics), sharey=True))
         colors = _colors(len(members))
-        varying = [p for p in params if len({m.params[p] for m in members}) > 1]
-        names = [
-            g.method
-            + (
-                " ("
-                + ", ".join(
-                    f"{SHORT.get(p, p)} = {g.params[p]}" for p in varying if g.params[p] is not None
-                )
-                + ")"
-                if any(g.params[p] is not None for p in varying)
-                else ""
-            )
-            for g in members
-        ]
-        rows = np.arange(len(members))
         for ax, metric in zip(axes, metrics, strict=True):
             _style(ax)
-            stats = [g.stats(metric) for g in members]
-            widths = [st.mean if st.n else 0.0 for st in stats]
-            err = np.array([_ci(st) for st in stats]).T
-            ax.barh(rows, widths, xerr=err, color=colors, capsize=2)
-            for y, st in zip(rows, stats, strict=True):  # how many episodes each bar stands on
-                ax.annotate(
-                    f"n={st.n}",
-                    (0, y),
-                    xytext=(2, 0),
-                    textcoords="offset points",
-                    va="center",
-                    fontsize=6,
-                    color="0.25",
-                )
-            ax.set_xlabel(_label(metric))
-            if metric in {"success", "guards_distinct_doors"}:
-                ax.set_xlim(0, 1.05)
-        axes[0].set_yticks(rows, names, fontsize=7)
+            _draw_bars(ax, members, metric, colors)
+        varying = _varying(params, members)
+        names = [_bar_name(g, varying) for g in members]
+        axes[0].set_yticks(np.arange(len(members)), names, fontsize=7)
         axes[0].invert_yaxis()
         fig.suptitle(f"{scenario} ({mode}): mean ± 95 % CI", fontsize=10)
         written.append(_save(fig, out / f"methods_{safe_name(scenario)}_{mode}.png"))
@@ -309,6 +334,60 @@ def _stack(
     return np.asarray(longest["time_s"], dtype=np.float64), values
 
 
+def _trace_columns(members: Sequence[Group], params: Sequence[str]) -> dict[str, list[Group]]:
+    """Grid points (values of the varying parameters) -> their groups; at most
+    ``MAX_TRACE_COLUMNS``, evenly picked."""
+    varying = _varying(params, members)
+    points: dict[str, list[Group]] = {}
+    for g in members:
+        key = ", ".join(
+            f"{SHORT.get(p, p)} = {'—' if g.params[p] is None else g.params[p]}" for p in varying
+        )
+        points.setdefault(key, []).append(g)
+    keys = list(points)
+    if len(keys) > MAX_TRACE_COLUMNS:
+        pick = np.linspace(0, len(keys) - 1, MAX_TRACE_COLUMNS).round().astype(int)
+        keys = [keys[i] for i in sorted(set(pick.tolist()))]
+    return {k: points[k] for k in keys}
+
+
+def _draw_trace(
+    ax: Axes, traces: list[dict[str, NDArray[Any]]], metric: str, color: Any, label: str | None
+) -> None:
+    """Mean of ``metric`` over the episodes, with the 95 % CI of the mean kept within the values
+    observed."""
+    time_s, values = _stack(traces, metric)
+    mean = values.mean(axis=0)
+    ax.plot(time_s, mean, color=color, linewidth=1.3, label=label)
+    if len(traces) > 1:
+        half = student_t95(len(traces) - 1) * values.std(axis=0, ddof=1) / math.sqrt(len(traces))
+        ax.fill_between(
+            time_s,
+            np.maximum(mean - half, values.min(axis=0)),
+            np.minimum(mean + half, values.max(axis=0)),
+            color=color,
+            alpha=0.18,
+            linewidth=0,
+        )
+
+
+def _draw_trace_column(
+    axes: Any, col: int, groups: Sequence[Group], traces_dir: Path, colors: dict[str, Any]
+) -> bool:
+    """Entropy (top) and accessible mass (bottom) of every group in one column; True if any
+    group had traces."""
+    drawn = False
+    for g in groups:
+        traces = [t for r in g.ok if (t := _load_trace(traces_dir, r["episode_id"]))]
+        if not traces:
+            continue
+        for row, metric in enumerate(("entropy", "accessible_mass")):
+            label = g.method if row == 0 else None
+            _draw_trace(axes[row, col], traces, metric, colors[g.method], label)
+        drawn = True
+    return drawn
+
+
 def plot_traces(
     groups: Sequence[Group],
     params: Sequence[str],
@@ -319,56 +398,15 @@ def plot_traces(
     written: list[Path] = []
     if not traces_dir.is_dir():
         return written
-    blocks: dict[tuple[str, str], list[Group]] = {}
-    for g in groups:
-        blocks.setdefault((g.scenario, g.mode), []).append(g)
-    for (scenario, mode), members in blocks.items():
-        points: dict[str, list[Group]] = {}
-        for g in members:
-            key = ", ".join(
-                f"{SHORT.get(p, p)} = {'—' if g.params[p] is None else g.params[p]}"
-                for p in params
-                if len({m.params[p] for m in members}) > 1
-            )
-            points.setdefault(key, []).append(g)
-        keys = list(points)
-        if len(keys) > MAX_TRACE_COLUMNS:
-            pick = np.linspace(0, len(keys) - 1, MAX_TRACE_COLUMNS).round().astype(int)
-            keys = [keys[i] for i in sorted(set(pick.tolist()))]
+    for (scenario, mode), members in _blocks(groups).items():
+        columns = _trace_columns(members, params)
         methods = list(dict.fromkeys(g.method for g in members))
         colors = dict(zip(methods, _colors(len(methods)), strict=True))
-        fig = _figure(max(5.0, 2.6 * len(keys) + 1.0), 4.6)
-        axes = np.asarray(fig.subplots(2, len(keys), squeeze=False, sharex="col", sharey="row"))
+        fig = _figure(max(5.0, 2.6 * len(columns) + 1.0), 4.6)
+        axes = np.asarray(fig.subplots(2, len(columns), squeeze=False, sharex="col", sharey="row"))
         drawn = False
-        for col, key in enumerate(keys):
-            for g in points[key]:
-                traces = [t for r in g.ok if (t := _load_trace(traces_dir, r["episode_id"]))]
-                if not traces:
-                    continue
-                for row, metric in enumerate(("entropy", "accessible_mass")):
-                    time_s, values = _stack(traces, metric)
-                    mean = values.mean(axis=0)
-                    ax = axes[row, col]
-                    ax.plot(
-                        time_s,
-                        mean,
-                        color=colors[g.method],
-                        linewidth=1.3,
-                        label=g.method if row == 0 else None,
-                    )
-                    if len(traces) > 1:
-                        # the 95 % CI of the mean, kept within the values observed
-                        half = student_t95(len(traces) - 1) * values.std(axis=0, ddof=1)
-                        half /= math.sqrt(len(traces))
-                        ax.fill_between(
-                            time_s,
-                            np.maximum(mean - half, values.min(axis=0)),
-                            np.minimum(mean + half, values.max(axis=0)),
-                            color=colors[g.method],
-                            alpha=0.18,
-                            linewidth=0,
-                        )
-                    drawn = True
+        for col, (key, col_groups) in enumerate(columns.items()):
+            drawn |= _draw_trace_column(axes, col, col_groups, traces_dir, colors)
             if key:
                 axes[0, col].set_title(key, fontsize=9)
             axes[1, col].set_xlabel("time [s]")
@@ -389,20 +427,16 @@ def plot_traces(
 # ---------------------------------------------------------------------- snapshot (Fig. 2)
 
 
-def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
-    """Draw a snapshot saved by :func:`acp_eval.snapshot.capture_snapshot`."""
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Circle, Rectangle
-
-    with np.load(npz_path) as data:
-        d = {k: data[k] for k in data.files}
-    rooms, walls, doors = d["rooms"], d["walls"], d["doors"]
+def _snapshot_figure(d: dict[str, NDArray[Any]]) -> tuple[Figure, Axes, bool]:
+    """A figure sized to the map's aspect, its axes limited to the map; ``wide`` maps get the
+    legend on the right, tall ones below."""
+    rooms, walls = d["rooms"], d["walls"]
     x0 = min(walls[:, 0].min(initial=rooms[:, 0].min()), rooms[:, 0].min())
     x1 = max(walls[:, 1].max(initial=rooms[:, 1].max()), rooms[:, 1].max())
     y0 = min(walls[:, 2].min(initial=rooms[:, 2].min()), rooms[:, 2].min())
     y1 = max(walls[:, 3].max(initial=rooms[:, 3].max()), rooms[:, 3].max())
     span_x, span_y = x1 - x0, y1 - y0
-    wide = span_x >= span_y  # wide maps: legend on the right; tall ones: below
+    wide = bool(span_x >= span_y)
     if wide:
         axes_w = 5.0  # [in]
         fig = _figure(axes_w + 2.0, min(7.5, max(2.0, axes_w * span_y / span_x + 0.8)))
@@ -410,8 +444,17 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
         axes_h = 6.0  # [in]
         fig = _figure(max(3.5, axes_h * span_x / max(span_y, 1e-9) + 1.0), axes_h + 1.4)
     ax = fig.subplots()
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    return fig, ax, wide
+
+
+def _draw_floor(ax: Axes, d: dict[str, NDArray[Any]]) -> None:
+    """Rooms (closed ones hatched), doors (robot barriers dashed red) and walls."""
+    from matplotlib.patches import Rectangle
+
     ax.set_facecolor("#b2b6be")
-    for (rx0, rx1, ry0, ry1), ok in zip(rooms, d["room_accessible"], strict=True):
+    for (rx0, rx1, ry0, ry1), ok in zip(d["rooms"], d["room_accessible"], strict=True):
         ax.add_patch(
             Rectangle(
                 (rx0, ry0),
@@ -423,7 +466,7 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
                 edgecolor="#c6bed4",
             )
         )
-    for (dx0, dx1, dy0, dy1), ok in zip(doors, d["door_passable"], strict=True):
+    for (dx0, dx1, dy0, dy1), ok in zip(d["doors"], d["door_passable"], strict=True):
         ax.add_patch(Rectangle((dx0, dy0), dx1 - dx0, dy1 - dy0, linewidth=0, facecolor="#f4f3ee"))
         if not ok:
             if dx1 - dx0 < dy1 - dy0:  # a vertical wall: the barrier runs along y
@@ -432,15 +475,20 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
             else:
                 ym = 0.5 * (dy0 + dy1)
                 ax.plot([dx0, dx1], [ym, ym], color="#dc321e", linestyle="--", linewidth=1.2)
-    for wx0, wx1, wy0, wy1 in walls:
+    for wx0, wx1, wy0, wy1 in d["walls"]:
         ax.add_patch(Rectangle((wx0, wy0), wx1 - wx0, wy1 - wy0, linewidth=0, facecolor="#343640"))
+
+
+def _draw_team(ax: Axes, d: dict[str, NDArray[Any]], colors: list[Any]) -> None:
+    """Particles coloured by owner (grey: none), planned paths, robots, the child."""
+    from matplotlib.patches import Circle
+
     owners = d["owners"].astype(int)
-    n_robots = len(d["robots"])
-    colors = _colors(max(n_robots, 1))
     particles = d["particles"]
     unowned = owners < 0
     if unowned.any():
         ax.scatter(particles[unowned, 0], particles[unowned, 1], s=2, color="0.45", linewidths=0)
+    n_robots = len(d["robots"])
     for i in range(n_robots):
         mine = owners == i
         if mine.any():
@@ -463,6 +511,15 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
     ax.scatter(
         [tx], [ty], marker="*", s=90, color="#ffd600", edgecolors="black", linewidths=0.6, zorder=6
     )
+
+
+def _snapshot_legend(d: dict[str, NDArray[Any]], colors: list[Any]) -> list[Any]:
+    """Legend handles: each robot (and whether it owns particles), unowned particles, the
+    child, the robot barriers."""
+    from matplotlib.lines import Line2D
+
+    owners = d["owners"].astype(int)
+    unowned = owners < 0
     handles = [
         Line2D(
             [],
@@ -475,7 +532,7 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
             linewidth=1.0,
             label=f"robot_{i}: path" + (", particles" if (owners == i).any() else ""),
         )
-        for i in range(n_robots)
+        for i in range(len(d["robots"]))
     ]
     if unowned.any():
         handles.append(
@@ -503,8 +560,17 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
     )
     if not d["door_passable"].all():
         handles.append(Line2D([], [], color="#dc321e", linestyle="--", label="robot barrier"))
-    ax.set_xlim(x0, x1)
-    ax.set_ylim(y0, y1)
+    return handles
+
+
+def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
+    """Draw a snapshot saved by :func:`acp_eval.snapshot.capture_snapshot`."""
+    with np.load(npz_path) as data:
+        d = {k: data[k] for k in data.files}
+    fig, ax, wide = _snapshot_figure(d)
+    colors = _colors(max(len(d["robots"]), 1))
+    _draw_floor(ax, d)
+    _draw_team(ax, d, colors)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -514,6 +580,7 @@ def plot_snapshot(npz_path: Path, out_path: Path) -> Path:
         f"{float(d['accessible_mass']):.2f}",
         fontsize=9,
     )
+    handles = _snapshot_legend(d, colors)
     if wide:
         fig.legend(handles=handles, fontsize=7, loc="outside right upper", frameon=False)
     else:

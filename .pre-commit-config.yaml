@@ -1,0 +1,8 @@
+# pre-commit install  — runs the same ruff lint and format checks as `make lint` on each commit
+repos:
+  - repo: https://github.com/astral-sh/ruff-pre-commit
+    rev: v0.14.0
+    hooks:
+      - id: ruff
+        args: [--fix]
+      - id: ruff-format
