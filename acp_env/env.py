@@ -17,6 +17,7 @@ Version history: v0 — first release.
 from __future__ import annotations
 
 import functools
+import math
 import time
 from collections.abc import Mapping
 from typing import Any
@@ -34,10 +35,18 @@ from acp_env.sensors import RFIDSensor
 from acp_env.target import Target
 from acp_env.world import World
 
-__all__ = ["ACPParallelEnv"]
+__all__ = ["PF_COLLAPSE", "ACPParallelEnv"]
 
 AgentID = str
 ObsType = dict[str, NDArray[np.float32]]
+
+PF_COLLAPSE: dict[str | None, int] = {None: 0, "reinit": 1, "skip": 2}
+"""``info["pf_collapse"]`` codes: what the particle filter did at this step's update.
+
+0: nothing special; 1 (``"reinit"``): no particle explained the readings, so the particles were
+redrawn over the free space and weighed; 2 (``"skip"``): no redrawn particle did either, so the
+update was skipped and the prior kept. ``episode_metrics()["pf_collapses"]`` counts 1 and 2.
+"""
 
 
 class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
@@ -73,20 +82,30 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     **Termination** by ``episode.mode``: ``clear`` when the accessible belief mass falls below
     ``episode.clear_threshold`` (the paper's completion time); ``find`` at the first true
     detection; ``track`` never (run to the time limit, tracking error measured after the first
-    detection). **Truncation** at ``episode.max_time`` [s].
+    detection). **Truncation** after ``max_steps = ceil(episode.max_time / dt)`` steps.
 
-    **Infos** per robot: ``reading``, ``detected`` (a true detection by this robot),
-    ``collisions_robot_robot``, ``collisions_robot_wall`` (events this step), ``entropy`` [nats],
-    ``accessible_mass``, ``pf_collapse`` (None, ``"reinit"`` or ``"skip"``); at the last step also
-    ``episode``: the episode's metrics (see DESIGN.md, "Metrics"; ``None`` for a time that did
-    not happen).
+    **Infos** per robot, the same seven keys after ``reset`` and at every step (numbers and
+    booleans only, so TorchRL, Tianshou, SuperSuit and Gymnasium's vector envs can batch them):
+    ``reading`` (bool), ``detected`` (bool, a true detection by this robot),
+    ``collisions_robot_robot``, ``collisions_robot_wall`` (int, events this step), ``entropy``
+    (float, [nats]), ``accessible_mass`` (float), ``pf_collapse`` (int, :data:`PF_COLLAPSE`:
+    0 none, 1 the particles were redrawn, 2 the update was skipped).
+
+    **Episode metrics** (see DESIGN.md, "Metrics"; ``None`` for a time that did not happen) are
+    not in the infos: :meth:`episode_metrics` gives the episode so far (after the last step: the
+    finished one), and :attr:`last_episode_metrics` keeps the last finished episode's through
+    ``reset`` (for wrappers that reset on their own, e.g. vector envs). ``info["episode"]`` is left
+    to Gymnasium's ``RecordEpisodeStatistics`` and SB3's ``Monitor``.
+
+    **Episode length.** ``episode.max_time`` [s], or ``max_cycles`` env steps (PettingZoo's
+    argument, an alias: ``max_time = max_cycles · dt``).
 
     **Seeding.** ``reset(seed=s)`` reproduces the episode bit for bit, also in another process.
     ``reset()`` without a seed continues the env's own generator.
 
     **Arguments.** ``ACPParallelEnv(config, render_mode=None)``; or
-    ``acp_env.parallel_env(scenario="two_rooms", render_mode=None, **overrides)`` with dotted
-    override paths (``**{"robots.count": 3}`` or ``robots__count=3``).
+    ``acp_env.parallel_env(scenario="two_rooms", render_mode=None, max_cycles=None, **overrides)``
+    with dotted override paths (``**{"robots.count": 3}`` or ``robots__count=3``).
     """
 
     metadata = {  # noqa: RUF012 - PettingZoo's convention is a class-level dict
@@ -118,10 +137,14 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self.state_space = self._obs_builder.state_space
         self.dt = config.episode.dt  # [s]
         self.max_time = config.episode.max_time  # [s]
+        # truncation counts steps: a sum of dt's drifts from max_time over long episodes
+        self.max_steps = math.ceil(self.max_time / self.dt - 1e-9)
         self._rng = np.random.default_rng()
         self.annotations: dict[str, Any] = {}
         self._renderer: Any = None
         self._global_state: NDArray[np.float32] | None = None
+        self.last_episode_metrics: dict[str, Any] | None = None
+        """Metrics of the last finished episode (kept through ``reset``); None before the first."""
         self._reset_state(self._rng)
         self._observe()  # state() is defined before the first reset
 
@@ -174,16 +197,14 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self.steps += 1
         reward = self._reward(rr, rw)
         terminated = self._is_terminated()
-        truncated = not terminated and self.sim_time >= self.max_time - 1e-9
+        truncated = not terminated and self.steps >= self.max_steps
         self._track()
         self._collisions += np.array([rr.sum() // 2, rw.sum()])
         self._wall_time += time.perf_counter() - t0
         obs = self._observe()
         infos = {a: self._agent_info(i, rr, rw) for i, a in enumerate(self.agents)}
         if terminated or truncated:
-            metrics = self.episode_metrics()
-            for info in infos.values():
-                info["episode"] = metrics
+            self.last_episode_metrics = self.episode_metrics()
         agents = self.agents
         rewards = dict.fromkeys(agents, reward)
         terminations = dict.fromkeys(agents, terminated)
@@ -195,12 +216,12 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         return obs, rewards, terminations, truncations, infos
 
     def state(self) -> NDArray[np.float32]:
-        """Global state for centralised critics: (3·H·W + 5·m + 1,) float32."""
+        """Global state for centralised critics: (3·H·W + 5·m + 1,) float32, a fresh array."""
         if self._global_state is None:
             self._global_state = self._obs_builder.global_state(
                 self._shared_raster, self._state_vectors
             )
-        return self._global_state
+        return self._global_state.copy()
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -387,14 +408,15 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         return {a: obs[self._index[a]] for a in self.agents}
 
     def _agent_info(self, i: int, rr: NDArray[np.int64], rw: NDArray[np.int64]) -> dict[str, Any]:
+        """Robot i's info: the same keys at every step, each a bool, an int or a float."""
         return {
             "reading": bool(self._readings[i]),
             "detected": bool(self._detections[i]),
             "collisions_robot_robot": int(rr[i]),
             "collisions_robot_wall": int(rw[i]),
-            "entropy": self._entropy,
-            "accessible_mass": self._accessible_mass,
-            "pf_collapse": self.belief.last_collapse,
+            "entropy": float(self._entropy),
+            "accessible_mass": float(self._accessible_mass),
+            "pf_collapse": PF_COLLAPSE[self.belief.last_collapse],
         }
 
     def episode_metrics(self) -> dict[str, Any]:

@@ -48,7 +48,6 @@ def run_episode(
     frames: list[NDArray[np.uint8]] = []
     total = 0.0
     start = time.perf_counter()
-    last_infos = infos
     while env.agents:
         if frame_every and env.steps % frame_every == 0:
             frames.append(_frame(env))
@@ -57,12 +56,9 @@ def run_episode(
         if on_step is not None:
             on_step(env, infos)
         total += sum(rewards.values()) / max(len(rewards), 1)
-        last_infos = infos or last_infos
     if frame_every:
         frames.append(_frame(env))
-    metrics = (
-        dict(next(iter(last_infos.values()))["episode"]) if last_infos else env.episode_metrics()
-    )
+    metrics = env.unwrapped.episode_metrics()
     metrics["wall_time_s"] = time.perf_counter() - start
     policy_metrics = getattr(policy, "metrics", None)
     if callable(policy_metrics):

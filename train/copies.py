@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
 from acp_env.config import ScenarioConfig
-from train.wrappers import make_team_env, rename_episode_info
+from train.wrappers import make_team_env, with_episode_metrics
 
 __all__ = ["EnvCopies", "SharedObservations", "TeamSpec", "worker"]
 
@@ -126,7 +126,7 @@ class EnvCopies:
                 )
             for i, a in enumerate(self.agents):
                 rewards[k * m + i] = rew[a]
-                slot_info = rename_episode_info(info[a])
+                slot_info = with_episode_metrics(info[a], env, done[i])
                 slot_info["TimeLimit.truncated"] = bool(trunc[a] and not term[a])
                 if done[i]:
                     slot_info["terminal_observation"] = obs[a]

@@ -21,8 +21,8 @@ This adapter is small and does what SB3 expects of a ``VecEnv``:
 - **Episode ends**: a copy whose team terminated or was truncated is reset at once; its slots'
   infos keep the final step's info plus ``terminal_observation`` and ``TimeLimit.truncated``
   (``truncated and not terminated``: SB3 bootstraps the value there); the reset info goes to
-  ``reset_infos``. The env's metrics ``info["episode"]`` are renamed ``episode_metrics``
-  because SB3's ``VecMonitor`` owns ``info["episode"]``.
+  ``reset_infos``. The final step's info also holds the env's metrics as ``episode_metrics``
+  (``info["episode"]`` belongs to SB3's ``VecMonitor``).
 - Works under ``VecMonitor``, ``VecNormalize`` (dict observations), ``VecCheckNan`` and with
   ``evaluate_policy``. ``get_attr``/``set_attr``/``env_method`` address slots and act once per
   copy; ``env_is_wrapped`` is False (PettingZoo envs carry no Gymnasium wrappers: use

@@ -13,10 +13,10 @@ and a single-agent Gymnasium env.
 
 Nothing here imports torch or stable-baselines3: env worker processes import this module.
 
-The env's end-of-episode metrics (``info["episode"]`` in ``acp_env``) are renamed
-``info["episode_metrics"]`` by the SB3-facing layers (:class:`SingleRobotEnv` and the VecEnv
-adapter), because SB3's ``Monitor`` and ``VecMonitor`` own ``info["episode"]`` (``{"r", "l", "t"}``)
-and SB3 reads ``info["episode"]["r"]`` from any env that sets that key.
+The env's end-of-episode metrics (``env.unwrapped.episode_metrics()`` in ``acp_env``, whose infos
+hold only numbers) are added as ``info["episode_metrics"]`` at the last step by the SB3-facing
+layers (:class:`SingleRobotEnv` and the VecEnv adapter); ``info["episode"]`` is left to SB3's
+``Monitor`` and ``VecMonitor`` (``{"r", "l", "t"}``), which SB3 reads from any env that sets it.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ __all__ = [
     "MixedTeamEnv",
     "SingleRobotEnv",
     "make_team_env",
-    "rename_episode_info",
+    "with_episode_metrics",
 ]
 
 EPISODE_METRICS_KEY = "episode_metrics"
@@ -55,11 +55,15 @@ Scenario = str | Path | Mapping[str, Any] | ScenarioConfig
 Obs = dict[str, NDArray[np.float32]]
 
 
-def rename_episode_info(info: dict[str, Any]) -> dict[str, Any]:
-    """``info`` with the env's ``episode`` metrics moved to ``episode_metrics`` (see above)."""
-    if "episode" in info:
-        info = dict(info)
-        info[EPISODE_METRICS_KEY] = info.pop("episode")
+def with_episode_metrics(info: Mapping[str, Any], env: Any, done: bool) -> dict[str, Any]:
+    """A copy of ``info``; at the episode's last step (``done``) with ``episode_metrics`` added.
+
+    ``env`` is the team env (any wrapper of ``acp_env``): the metrics are its unwrapped env's
+    :meth:`~acp_env.env.ACPParallelEnv.episode_metrics`, read before any reset.
+    """
+    info = dict(info)
+    if done:
+        info[EPISODE_METRICS_KEY] = env.unwrapped.episode_metrics()
     return info
 
 
@@ -350,12 +354,13 @@ class SingleRobotEnv(gymnasium.Env[dict[str, NDArray[np.float32]], NDArray[np.fl
     ) -> tuple[dict[str, NDArray[np.float32]], float, bool, bool, dict[str, Any]]:
         obs, rewards, terms, truncs, infos = self.team.step({self.controlled: action})
         a = self.controlled
+        done = bool(terms[a] or truncs[a])
         return (
             obs[a],
             float(rewards[a]),
             bool(terms[a]),
             bool(truncs[a]),
-            rename_episode_info(infos[a]),
+            with_episode_metrics(infos[a], self.team, done),
         )
 
     def render(self) -> NDArray[np.uint8] | None:

@@ -59,7 +59,7 @@ def test_reset_with_the_same_seed_replays_the_episode() -> None:
     env = acp_env.parallel_env("two_rooms", **{"episode.max_time": 4.0})
     env.reset(seed=3)
     first = run(env, 100, 2)
-    assert "episode" in first[-1][4]["robot_0"]  # ran to the end
+    assert env.agents == [] and env.steps == 20  # ran to the end
     env.reset(seed=3)
     assert_same(first, run(env, 100, 2))
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import acp_env
-from acp_env.env import ACPParallelEnv
+from acp_env.env import PF_COLLAPSE, ACPParallelEnv
 
 DT = 0.2  # [s], two_rooms' env step
 # a reader that detects a tag within ~0.8 m with probability 1.0 (in float64) and never past 1.5 m
@@ -205,21 +205,24 @@ def test_clear_mode_terminates_when_the_accessible_region_is_clear() -> None:
     env = acp_env.parallel_env("two_rooms")
     env.reset(seed=0)
     _, _, terminations, truncations, infos = env.step(zeros(env))
-    assert not any(terminations.values()) and "episode" not in infos["robot_0"]
+    assert not any(terminations.values()) and env.last_episode_metrics is None
     clear_the_accessible_region(env)
     obs, rewards, terminations, truncations, infos = env.step(zeros(env))
     assert all(terminations.values()) and not any(truncations.values())
     assert set(obs) == set(rewards) == set(infos) == set(env.possible_agents)
-    metrics = infos["robot_0"]["episode"]
+    assert all(set(info) == INFO_KEYS for info in infos.values())
+    metrics = env.episode_metrics()
     assert metrics["completion_time_s"] == pytest.approx(2 * DT)
     assert metrics["steps"] == 2
     assert metrics["first_detection_time_s"] is None
-    assert all(infos[a]["episode"] == metrics for a in env.possible_agents)
+    assert env.last_episode_metrics == metrics
     assert env.agents == []
     with pytest.raises(RuntimeError, match=r"finished episode.*reset\(\)"):
         env.step({})
     env.reset(seed=1)
     assert env.agents == env.possible_agents and env.steps == 0 and env.sim_time == 0.0
+    assert env.episode_metrics()["steps"] == 0
+    assert env.last_episode_metrics == metrics  # kept through reset, for auto-resetting wrappers
 
 
 def test_find_mode_terminates_at_the_first_true_detection() -> None:
@@ -230,7 +233,7 @@ def test_find_mode_terminates_at_the_first_true_detection() -> None:
     assert all(terminations.values()) and not any(truncations.values())
     assert infos["robot_0"]["detected"] and infos["robot_0"]["reading"]
     assert not infos["robot_1"]["detected"]
-    metrics = infos["robot_1"]["episode"]
+    metrics = env.episode_metrics()
     assert metrics["first_detection_time_s"] == pytest.approx(DT)
     assert metrics["completion_time_s"] == pytest.approx(DT)
     assert env.agents == []
@@ -243,11 +246,11 @@ def test_track_mode_never_terminates_and_measures_tracking() -> None:
     env.reset(seed=0)
     place_target_at_robot(env, 0)
     for k in range(1, 11):
-        _, _, terminations, truncations, infos = env.step(zeros(env))
+        _, _, terminations, truncations, _ = env.step(zeros(env))
         assert not any(terminations.values())
         assert all(truncations.values()) == (k == 10)
         assert not any(truncations.values()) or k == 10
-    metrics = infos["robot_0"]["episode"]
+    metrics = env.episode_metrics()
     assert metrics["first_detection_time_s"] == pytest.approx(DT)
     assert metrics["completion_time_s"] is None
     assert 0.0 <= metrics["tracking_error_m"] < 1.5  # the belief gathered around robot_0
@@ -259,11 +262,11 @@ def test_truncation_at_max_time_with_all_metrics() -> None:
     env.reset(seed=0)
     for k in range(1, 6):
         _, rewards, terminations, truncations, infos = env.step(zeros(env))
-        assert set(infos["robot_2"]) == INFO_KEYS | ({"episode"} if k == 5 else set())
+        assert set(infos["robot_2"]) == INFO_KEYS
         assert not any(terminations.values())
         assert list(truncations.values()) == [k == 5] * 4
         assert set(rewards) == set(env.possible_agents)
-    metrics = infos["robot_0"]["episode"]
+    metrics = env.episode_metrics()
     assert set(metrics) >= METRIC_KEYS
     assert metrics["steps"] == 5
     assert metrics["sim_time_s"] == pytest.approx(1.0)
@@ -280,8 +283,70 @@ def test_infos_after_reset() -> None:
     for info in infos.values():
         assert set(info) == INFO_KEYS
         assert info["reading"] is False and info["detected"] is False
-        assert info["pf_collapse"] is None
+        assert info["pf_collapse"] == PF_COLLAPSE[None] == 0
         assert info["accessible_mass"] == pytest.approx(env.belief.accessible_mass())
+
+
+def test_infos_hold_numbers_with_the_same_keys_at_every_step() -> None:
+    """What TorchRL, Tianshou and vector envs batch: no None, no dict, no string, no new key."""
+    env = acp_env.parallel_env("two_rooms", **{"episode.max_time": 1.0})
+    _, infos = env.reset(seed=0)
+    seen = [infos]
+    while env.agents:
+        *_, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
+        seen.append(infos)
+    assert len(seen) == 6
+    for infos in seen:
+        for info in infos.values():
+            assert set(info) == INFO_KEYS
+            assert {k: type(v) for k, v in info.items()} == {
+                "reading": bool,
+                "detected": bool,
+                "collisions_robot_robot": int,
+                "collisions_robot_wall": int,
+                "entropy": float,
+                "accessible_mass": float,
+                "pf_collapse": int,
+            }
+
+
+def test_state_is_a_fresh_array() -> None:
+    env = acp_env.parallel_env("two_rooms")
+    env.reset(seed=0)
+    state = env.state()
+    state[:] = 0.5
+    assert not np.array_equal(env.state(), state)
+    assert env.state() is not env.state()
+    np.testing.assert_array_equal(env.state(), env.state())
+
+
+@pytest.mark.parametrize(
+    ("max_cycles", "message"),
+    [
+        (0, "max_cycles must be a positive integer"),
+        (2.5, "max_cycles must be a positive integer"),
+        (True, "max_cycles must be a positive integer"),
+        ("10", "max_cycles must be a positive integer"),
+    ],
+)
+def test_bad_max_cycles(max_cycles: Any, message: str) -> None:
+    with pytest.raises(acp_env.ScenarioError, match=message):
+        acp_env.parallel_env("two_rooms", max_cycles=max_cycles)
+
+
+def test_max_cycles_and_max_time_together_are_refused() -> None:
+    with pytest.raises(acp_env.ScenarioError, match=r"max_cycles .* or episode\.max_time"):
+        acp_env.parallel_env("two_rooms", max_cycles=5, **{"episode.max_time": 3.0})
+    with pytest.raises(acp_env.ScenarioError, match="not both"):
+        acp_env.parallel_env("two_rooms", max_cycles=5, episode__max_time=3.0)
+
+
+def test_max_cycles_counts_steps_of_the_scenario_dt() -> None:
+    env = acp_env.parallel_env("two_rooms", max_cycles=7, **{"episode.dt": 0.1})
+    assert env.config.episode.max_time == pytest.approx(0.7) and env.max_steps == 7
+    # a long episode: truncation counts steps, so summed dt's cannot drift past max_time
+    long = acp_env.parallel_env("two_rooms", max_cycles=100_000)
+    assert long.max_steps == 100_000
 
 
 def test_belief_collapse_is_recovered_and_reported() -> None:
@@ -291,13 +356,13 @@ def test_belief_collapse_is_recovered_and_reported() -> None:
     place_target_at_robot(env, 0)  # a positive reading (fp = 0) where no particle is
     _, _, terminations, _, infos = env.step(zeros(env))
     assert infos["robot_0"]["reading"] and not any(terminations.values())
-    assert {infos[a]["pf_collapse"] for a in env.agents} == {"reinit"}
+    assert {infos[a]["pf_collapse"] for a in env.agents} == {PF_COLLAPSE["reinit"]} == {1}
     w = env.belief.weights
     assert np.isfinite(w).all() and w.sum() == pytest.approx(1.0)
     assert env.floorplan.is_valid(env.belief.positions).all()
     assert np.linalg.norm(env.belief.mean() - env.robot_positions[0]) < 1.5
     _, _, _, _, infos = env.step(zeros(env))
-    assert infos["robot_0"]["pf_collapse"] is None
+    assert infos["robot_0"]["pf_collapse"] == 0
     assert env.episode_metrics()["pf_collapses"] == 1
 
 

@@ -6,7 +6,14 @@ import warnings
 
 import pettingzoo
 import pytest
-from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, seed_test, state_test
+from pettingzoo.test import (
+    api_test,
+    max_cycles_test,
+    parallel_api_test,
+    parallel_seed_test,
+    seed_test,
+    state_test,
+)
 
 import acp_env
 from acp_env.config import ScenarioConfig
@@ -32,8 +39,7 @@ def test_parallel_api(name: str) -> None:
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_parallel_seed(name: str) -> None:
     parallel_seed_test(lambda: acp_env.parallel_env(name), num_cycles=15)
-    # across the episode end too: the final infos carry the metrics, with None (never NaN,
-    # which PettingZoo's data_equivalence would find unequal to itself) for what did not happen
+    # across the episode end too
     parallel_seed_test(lambda: acp_env.parallel_env(name, **SHORT), num_cycles=30)
 
 
@@ -62,3 +68,16 @@ def test_registered_with_pettingzoo() -> None:
         assert isinstance(env, acp_env.ACPParallelEnv) and env.config.name == name
     aec = pettingzoo.make("aec", "acp/search-v0", **{"robots.count": 2})
     assert aec.possible_agents == ["robot_0", "robot_1"]
+
+
+def test_max_cycles() -> None:
+    """PettingZoo's own test: ``parallel_env(max_cycles=4)`` and ``env(max_cycles=4)``."""
+    max_cycles_test(acp_env)
+    env = pettingzoo.make("parallel", "acp/two_rooms-v0", max_cycles=50)
+    assert env.max_steps == 50 and env.max_time == pytest.approx(50 * env.dt)
+    env.reset(seed=0)
+    steps = 0
+    while env.agents:
+        _, _, terminations, truncations, _ = env.step({a: [0.0, 0.0] for a in env.agents})
+        steps += 1
+    assert steps == 50 and all(truncations.values()) and not any(terminations.values())

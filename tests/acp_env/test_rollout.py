@@ -39,7 +39,7 @@ def test_run_episode_returns_the_episode_metrics() -> None:
     assert m["steps"] == 10 and m["sim_time_s"] == pytest.approx(2.0)
     assert m["wall_time_s"] > 0 and result.frames == []
     assert len(seen) == 11  # the reset and every step
-    assert seen[-1]["robot_0"]["episode"]["steps"] == 10
+    assert set(seen[-1]["robot_0"]) == set(seen[0]["robot_0"])  # the same keys at every step
     assert env.agents == []
 
     # the same loop by hand gives the same return and metrics
@@ -51,7 +51,8 @@ def test_run_episode_returns_the_episode_metrics() -> None:
         obs, rewards, _, _, infos = env.step(policy.act(obs, infos))
         total += sum(rewards.values()) / len(rewards)
     assert result.rewards == m["team_return"] == pytest.approx(total, rel=1e-12)
-    by_hand = infos["robot_0"]["episode"]
+    by_hand = env.last_episode_metrics
+    assert by_hand is not None and by_hand == env.episode_metrics()
     for key, value in by_hand.items():
         assert repr(m[key]) == repr(value), key
 

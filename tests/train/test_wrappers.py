@@ -107,6 +107,7 @@ def test_single_robot_env_registered(small_scenario: ScenarioConfig) -> None:
         obs, _, terminated, truncated, info = env.step(env.action_space.sample())
     assert truncated and not terminated
     assert "episode" not in info and info["episode_metrics"]["steps"] == 5
+    assert info["episode_metrics"] == env.unwrapped.team.unwrapped.last_episode_metrics
     env.close()
 
 
