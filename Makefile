@@ -1,11 +1,19 @@
 # Two commands do all the set-up on a fresh machine:
 #   make demo   create .venv, install acp, run `acp demo`
-#   make test   create .venv, install acp with the dev/train/ray extras, run lint + type checks + tests
+#   make test   create .venv, install acp with the dev/train/ray/integrations extras, run lint +
+#               type checks + tests
+# pip's output goes to $(VENV)/pip.log; when an install fails, its end is printed (the resolver's
+# reasons included) and make stops.
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
-PIP_INSTALL := $(PIP) install --quiet -c constraints.txt
+PIP_LOG := $(VENV)/pip.log
+DEV_EXTRAS := dev,train,ray,integrations
+# $(call pip_install,ARGS): pip install -c constraints.txt ARGS, logged; the log's end on failure
+pip_install = echo "pip install -c constraints.txt $(1)" && \
+	$(PIP) install -c constraints.txt $(1) >> $(PIP_LOG) 2>&1 || \
+	{ echo "pip install failed; the end of $(PIP_LOG):"; grep -v '^WARNING: Location' $(PIP_LOG) | tail -40; exit 1; }
 export SDL_VIDEODRIVER ?= dummy
 export SDL_AUDIODRIVER ?= dummy
 export MPLBACKEND ?= Agg
@@ -13,16 +21,18 @@ export MPLBACKEND ?= Agg
 .PHONY: demo test lint pytest bench install install-dev clean
 
 $(VENV)/bin/python:
+	$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11) and "acp needs Python >= 3.11, $(PYTHON) is " + sys.version.split()[0])'
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
+	@$(call pip_install,--upgrade pip)
 
 $(VENV)/.installed: $(VENV)/bin/python pyproject.toml constraints.txt
-	$(PIP_INSTALL) -e .
+	@$(call pip_install,-e .)
 	touch $@
 
+# torch first, alone: the pinned CPU build, so that no extra's resolution pulls another torch
 $(VENV)/.installed-dev: $(VENV)/.installed
-	$(PIP_INSTALL) torch==2.13.0
-	$(PIP_INSTALL) -e ".[dev,train,ray]"
+	@$(call pip_install,torch==2.13.0)
+	@$(call pip_install,-e ".[$(DEV_EXTRAS)]")
 	touch $@
 
 install: $(VENV)/.installed
@@ -38,8 +48,9 @@ lint: install-dev
 	$(VENV)/bin/ruff format --check acp_env baselines train tests
 	$(VENV)/bin/mypy
 
+# ACP_REQUIRE_INTEGRATIONS=1: a library of the integrations extra that is missing fails its tests
 pytest: install-dev
-	$(PY) -m pytest -q
+	ACP_REQUIRE_INTEGRATIONS=1 $(PY) -m pytest -q
 
 bench: install-dev
 	$(VENV)/bin/acp bench --out BENCHMARKS.json

@@ -17,6 +17,7 @@ from pettingzoo.utils import parallel_to_aec, wrappers
 
 from acp_env.config import ScenarioConfig, ScenarioError, list_scenarios, load_scenario
 from acp_env.env import ACPParallelEnv
+from acp_env.registration import register
 
 __all__ = [
     "ACPParallelEnv",
@@ -108,14 +109,4 @@ def scenario_config(
     return load_scenario(config, overrides={"episode.max_time": max_time})
 
 
-def _register() -> None:
-    # string entry points: nothing is imported at registration
-    for name in ["search", *list_scenarios()]:
-        kwargs = {} if name == "search" else {"scenario": name}
-        env_id = f"acp/{name}-v0"
-        if env_id not in pettingzoo.parallel_registry:
-            pettingzoo.register("parallel", env_id, "acp_env:parallel_env", kwargs=kwargs)
-            pettingzoo.register("aec", env_id, "acp_env:env", kwargs=kwargs)
-
-
-_register()
+register(list_scenarios())

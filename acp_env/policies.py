@@ -55,7 +55,9 @@ def make_policy(name: str, env: Any, **kwargs: Any) -> Policy:
             f"unknown policy '{name}'; registered policies are {sorted(eps)} "
             f"(entry-point group '{ENTRY_POINT_GROUP}')"
         )
-    factory = eps[name].load()
+    from acp_env.registration import load_entry_point  # acp's own, even where a user file shadows
+
+    factory = load_entry_point(eps[name])
     try:
         policy = factory(env, **kwargs)
     except TypeError as exc:

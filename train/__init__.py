@@ -16,20 +16,13 @@
 ``train.bench``        ``train_agent_steps_per_s`` for ``acp bench``
 =====================  ======================================================================
 
-Importing ``train`` registers the Gymnasium id ``acp/SingleRobot-v0`` by string entry point and
-imports nothing else (no torch), so env worker processes stay light.
+``acp/SingleRobot-v0`` is registered with Gymnasium by ``import acp_env`` (see
+:mod:`acp_env.registration`); importing ``train`` imports nothing else (no torch), so env worker
+processes stay light.
 """
 
 from __future__ import annotations
 
-import gymnasium
+from acp_env.registration import SINGLE_ROBOT_ID
 
 __all__ = ["SINGLE_ROBOT_ID"]
-
-SINGLE_ROBOT_ID = "acp/SingleRobot-v0"
-
-if SINGLE_ROBOT_ID not in gymnasium.registry:
-    # the env truncates itself at episode.max_time, so no TimeLimit wrapper is added
-    gymnasium.register(
-        SINGLE_ROBOT_ID, entry_point="train.wrappers:SingleRobotEnv", disable_env_checker=False
-    )

@@ -8,7 +8,7 @@ and a single-agent Gymnasium env.
                        robot's own DWAA-allocated particles (paper III-C), so a learned local
                        planner can be coordinated by the paper's allocator
 ``SingleRobotEnv``     ``gymnasium.Env``: one robot learns, the others run ``teammates``;
-                       registered as ``acp/SingleRobot-v0`` when ``train`` is imported
+                       registered as ``acp/SingleRobot-v0`` when ``acp_env`` is imported
 =====================  ====================================================================
 
 Nothing here imports torch or stable-baselines3: env worker processes import this module.
