@@ -257,12 +257,35 @@ def _check_resume(config: TrainConfig, out_dir: Path) -> None:
         )
 
 
+def _discard_unsaved_run(out_dir: Path) -> bool:
+    """Empty ``out_dir`` of a run that saved no model (stopped before its first checkpoint).
+
+    Such a folder holds ``config.yaml`` and perhaps logs (``tb/``, ``eval.csv``) of a model that
+    no longer exists: they are removed, so that a rerun, with or without ``--resume``, starts the
+    run afresh instead of refusing the folder. Returns whether it did.
+    """
+    saved = [out_dir / MODEL_FILE, out_dir / BEST_DIR / MODEL_FILE]
+    if not (out_dir / CONFIG_FILE).is_file() or latest_checkpoint(out_dir) is not None:
+        return False
+    if any(path.is_file() for path in saved):
+        return False
+    for name in ("tb", "checkpoints", BEST_DIR):
+        shutil.rmtree(out_dir / name, ignore_errors=True)
+    for name in ("eval.csv", CONFIG_FILE):
+        (out_dir / name).unlink(missing_ok=True)
+    return True
+
+
 def train(config: TrainConfig, out_dir: str | Path, resume: bool = False) -> TrainResult:
     """Train as ``config`` says, writing into ``out_dir`` (see the module docstring).
 
-    ``resume=True`` continues the run in ``out_dir`` from its last checkpoint.
+    ``resume=True`` continues the run in ``out_dir`` from its last checkpoint. A folder whose run
+    was stopped before it saved any model (e.g. Ctrl-C before the first checkpoint) is started
+    afresh, with or without ``resume``.
     """
     out = Path(out_dir)
+    if _discard_unsaved_run(out):
+        resume = False
     if resume:
         _check_resume(config, out)
         checkpoint = latest_checkpoint(out)

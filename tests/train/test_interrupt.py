@@ -1,0 +1,80 @@
+"""``acp train`` stopped by Ctrl-C (SIGINT) before its first checkpoint: a rerun takes it."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from acp_env.config import ScenarioConfig
+from train.config import load_train_config
+from train.trainer import CONFIG_FILE, latest_checkpoint, train
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+ACP = [sys.executable, "-c", "import sys; from acp_env.cli import main; sys.exit(main())"]
+
+
+def tiny_config(small_scenario: ScenarioConfig, tmp_path: Path, total_steps: int) -> Path:
+    scenario = tmp_path / "small.yaml"
+    scenario.write_text(json.dumps(small_scenario.model_dump(mode="json")))
+    config = {
+        "name": "tiny",
+        "total_steps": total_steps,
+        "seed": 0,
+        "env": {"copies": 1, "teammates": "random", "scenario": str(scenario)},
+        "policy": {"channels": [2, 2], "pool": [2, 2], "features_dim": 4, "net_arch": [4]},
+        "ppo": {"n_steps": 16, "batch_size": 32, "n_epochs": 1},
+        "checkpoint": {"every": 10**9},  # none before the interruption
+        "eval": {"at_end": False, "reference": None},
+        "progress_bar": False,
+    }
+    path = tmp_path / "tiny.yaml"
+    path.write_text(json.dumps(config))
+    return path
+
+
+def run_acp(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "SDL_VIDEODRIVER": "dummy"}
+    return subprocess.run(
+        [*ACP, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=300
+    )
+
+
+def test_ctrl_c_before_the_first_checkpoint_leaves_a_folder_a_rerun_accepts(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    long_run = tiny_config(small_scenario, tmp_path, total_steps=10**7)
+    env = {**os.environ, "SDL_VIDEODRIVER": "dummy"}
+    proc = subprocess.Popen(
+        [*ACP, "train", str(long_run), "--out", str(out)],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    while not (out / "tb").exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)  # learning has started: the logger made tb/
+    assert proc.poll() is None, proc.communicate()
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "interrupted" in stderr
+    assert (out / CONFIG_FILE).is_file() and latest_checkpoint(out) is None
+    # a rerun and a --resume both start the run afresh
+    short_run = tiny_config(small_scenario, tmp_path, total_steps=32)
+    result = run_acp("train", str(short_run), "--out", str(out), "--resume", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert (out / "model.zip").is_file()
+    # a folder that holds a trained model is still refused without --resume
+    with pytest.raises(ValueError, match="already holds a run"):
+        train(load_train_config(short_run), out)
