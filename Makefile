@@ -18,7 +18,7 @@ export SDL_VIDEODRIVER ?= dummy
 export SDL_AUDIODRIVER ?= dummy
 export MPLBACKEND ?= Agg
 
-.PHONY: demo test lint pytest bench install install-dev clean
+.PHONY: demo test test-minimums lint pytest bench install install-dev clean
 
 $(VENV)/bin/python:
 	$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11) and "acp needs Python >= 3.11, $(PYTHON) is " + sys.version.split()[0])'
@@ -52,8 +52,18 @@ lint: install-dev
 pytest: install-dev
 	ACP_REQUIRE_INTEGRATIONS=1 $(PY) -m pytest -q
 
+# The oldest versions pyproject.toml allows ("numpy>=1.26.4" -> numpy==1.26.4), in their own venv,
+# without constraints.txt: the env and baseline tests must pass there too. The Python files only
+# (no pip-installed package is needed to read pyproject.toml: tomllib is in the standard library).
+MIN_VENV ?= .venv-min
+MINIMUMS = $(shell $(PYTHON) -c 'import tomllib; deps = tomllib.load(open("pyproject.toml", "rb"))["project"]["dependencies"]; print(" ".join(d.split(",")[0].replace(">=", "==") for d in deps))')
+test-minimums:
+	$(PYTHON) -m venv $(MIN_VENV)
+	$(MIN_VENV)/bin/python -m pip install $(MINIMUMS) pytest hypothesis mpe2==1.1.1 cloudpickle -e .
+	$(MIN_VENV)/bin/python -m pytest -q tests/acp_env tests/baselines --deselect tests/acp_env/test_packaging.py
+
 bench: install-dev
 	$(VENV)/bin/acp bench --out BENCHMARKS.json
 
 clean:
-	rm -rf $(VENV) build dist .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(MIN_VENV) build dist .pytest_cache .mypy_cache .ruff_cache

@@ -556,6 +556,7 @@ def run_suites(suites: Mapping[str, Suite], quick: bool) -> list[Record]:
     """Run each suite in order; one that raises or returns bad records yields ``suite_error``."""
     out: list[Record] = []
     for name, suite in suites.items():
+        print(f"  suite {name} ...", flush=True)  # suites take seconds to minutes: say which runs
         t0 = time.perf_counter()
         try:
             records = suite(quick)

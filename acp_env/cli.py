@@ -58,14 +58,17 @@ def _run_and_record(
 ) -> dict[str, Any]:
     import acp_env
     from acp_env.policies import make_policy
-    from acp_env.rollout import run_episode
+    from acp_env.rollout import StepProgress, run_episode
 
     env = acp_env.parallel_env(scenario, render_mode="rgb_array" if out else None, **overrides)
     policy = make_policy(method, env, **options)
-    result = run_episode(env, policy, seed=seed, frame_every=frame_every if out else 0)
+    result = run_episode(
+        env, policy, seed=seed, frame_every=frame_every if out else 0, on_step=StepProgress()
+    )
     if out is not None:
         from acp_env.render import save_gif
 
+        print(f"writing {len(result.frames)} frames to {out}", file=sys.stderr, flush=True)
         out.parent.mkdir(parents=True, exist_ok=True)
         save_gif(result.frames, out, fps=fps)
     env.close()

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -13,7 +14,7 @@ from numpy.typing import NDArray
 from acp_env.env import ACPParallelEnv
 from acp_env.policies import Policy
 
-__all__ = ["EpisodeResult", "StepCallback", "run_episode"]
+__all__ = ["EpisodeResult", "StepCallback", "StepProgress", "run_episode"]
 
 StepCallback = Callable[[ACPParallelEnv, dict[str, dict[str, Any]]], None]
 """``on_step(env, infos)``: called after ``reset`` and after every ``step`` with its infos."""
@@ -65,6 +66,34 @@ def run_episode(
         metrics.update(policy_metrics())
     metrics["team_return"] = total
     return EpisodeResult(metrics, frames, total)
+
+
+class StepProgress:
+    """An ``on_step`` callback that reports the episode's progress on a stream (stderr).
+
+    A line ``  step k/N, t s simulated, accessible mass m`` at most every ``interval_s``
+    wall-clock seconds and at the episode's end; on a terminal the line is redrawn in place.
+    """
+
+    def __init__(self, stream: TextIO | None = None, interval_s: float = 1.0) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.interval_s = interval_s
+        self.inplace = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._last = -float("inf")
+
+    def __call__(self, env: ACPParallelEnv, infos: dict[str, dict[str, Any]]) -> None:
+        now = time.perf_counter()
+        done = not env.agents
+        if not done and now - self._last < self.interval_s:
+            return
+        self._last = now
+        line = (
+            f"  step {env.steps}/{env.max_steps}, {env.sim_time:.1f} s simulated, "
+            f"accessible mass {env.belief.accessible_mass():.3f}"
+        )
+        end = ("\n" if done else "") if self.inplace else "\n"
+        self.stream.write(("\r" + line if self.inplace else line) + end)
+        self.stream.flush()
 
 
 def _frame(env: ACPParallelEnv) -> NDArray[np.uint8]:

@@ -142,7 +142,7 @@ def test_dense_update_refuses_occlusion(floorplan: FloorPlan) -> None:
         dense_update(np.zeros(1), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1, bool), sensor)
 
 
-def test_failing_suites_become_error_records() -> None:
+def test_failing_suites_become_error_records(capsys: pytest.CaptureFixture[str]) -> None:
     def boom(quick: bool) -> list[dict]:
         raise RuntimeError("kaput")
 
@@ -157,6 +157,10 @@ def test_failing_suites_become_error_records() -> None:
 
     suites = {"boom": boom, "good": good, "malformed": malformed, "numpy": numpy_params}
     out = run_suites(suites, quick=True)
+    printed = capsys.readouterr().out.splitlines()
+    # each suite is announced before it runs, then its outcome
+    assert printed[0] == "  suite boom ..." and printed[1].startswith("  suite boom: ERROR")
+    assert printed[2] == "  suite good ..." and printed[3].startswith("  suite good: 1 records")
     assert [r["name"] for r in out] == ["suite_error", "allocate_us", "suite_error", "replan_ms"]
     assert out[0]["params"] == {"suite": "boom", "error": "RuntimeError: kaput"}
     assert out[1]["params"] == {"n_particles": 1000, "quick": True}

@@ -94,7 +94,10 @@ def test_demo_in_process(capsys: pytest.CaptureFixture[str]) -> None:
     assert out.splitlines()[0] == "acp demo: two_rooms, method random, seed 3"
     assert re.search(r"^\s+steps\s+10$", out, re.MULTILINE)
     assert re.search(r"^\s+completion_time_s\s+—$", out, re.MULTILINE)  # NaN prints as a dash
-    assert err == ""
+    # progress on stderr (not a terminal here: whole lines), the episode's end last
+    lines = err.splitlines()
+    assert lines and all(line.startswith("  step ") for line in lines)
+    assert lines[-1].startswith("  step 10/10, 2.0 s simulated, accessible mass ")
 
 
 def test_unknown_subcommand_is_an_argparse_error(capsys: pytest.CaptureFixture[str]) -> None:

@@ -19,6 +19,8 @@ import acp_env
 from acp_env.config import ScenarioConfig
 
 SCENARIOS = acp_env.list_scenarios()
+HAS_REGISTRY = hasattr(pettingzoo, "parallel_registry")  # pettingzoo >= 1.28
+needs_registry = pytest.mark.skipif(not HAS_REGISTRY, reason="pettingzoo < 1.28: no registry")
 SHORT = {"episode.max_time": 3.0}  # 15 steps: the API tests also see the episode end
 
 
@@ -27,6 +29,8 @@ def _warnings_are_errors():
     """PettingZoo reports many API problems only as warnings."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        if not HAS_REGISTRY:  # pettingzoo 1.26's api_test warns on any Dict observation
+            warnings.filterwarnings("ignore", "Observation is not a NumPy array")
         yield
 
 
@@ -62,6 +66,7 @@ def test_apis_on_a_hand_made_scenario(small_scenario: ScenarioConfig) -> None:
     api_test(acp_env.env(small_scenario, **SHORT), num_cycles=30)
 
 
+@needs_registry
 def test_registered_with_pettingzoo() -> None:
     for name in SCENARIOS:
         env = pettingzoo.make("parallel", f"acp/{name}-v0")
@@ -73,6 +78,8 @@ def test_registered_with_pettingzoo() -> None:
 def test_max_cycles() -> None:
     """PettingZoo's own test: ``parallel_env(max_cycles=4)`` and ``env(max_cycles=4)``."""
     max_cycles_test(acp_env)
+    if not HAS_REGISTRY:
+        return
     env = pettingzoo.make("parallel", "acp/two_rooms-v0", max_cycles=50)
     assert env.max_steps == 50 and env.max_time == pytest.approx(50 * env.dt)
     env.reset(seed=0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import math
 from typing import Any
 
@@ -9,7 +10,7 @@ import pytest
 
 import acp_env
 from acp_env.policies import RandomPolicy
-from acp_env.rollout import run_episode
+from acp_env.rollout import StepProgress, run_episode
 
 
 def short_env(**overrides: Any) -> acp_env.ACPParallelEnv:
@@ -88,3 +89,28 @@ def test_frames_need_rgb_array() -> None:
     env = short_env()
     with pytest.raises(ValueError, match="rgb_array"), pytest.warns(UserWarning, match="render"):
         run_episode(env, RandomPolicy(env), seed=0, frame_every=1)
+
+
+class FakeTerminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize("stream_type", [io.StringIO, FakeTerminal])
+def test_step_progress_reports_the_episode(stream_type: type[io.StringIO]) -> None:
+    env = short_env()
+    stream = stream_type()
+    run_episode(env, RandomPolicy(env), seed=0, on_step=StepProgress(stream, interval_s=0.0))
+    text = stream.getvalue()
+    last = f"  step 10/10, 2.0 s simulated, accessible mass {env.belief.accessible_mass():.3f}"
+    if stream_type is FakeTerminal:  # one line redrawn in place, ended at the episode's end
+        assert text.count("\n") == 1 and text.endswith(last + "\n")
+        assert text.startswith("\r  step 0/10, 0.0 s simulated")
+        assert text.count("\r") == 11
+    else:
+        lines = text.splitlines()
+        assert len(lines) == 11 and lines[0].startswith("  step 0/10,") and lines[-1] == last
+    quiet = io.StringIO()
+    run_episode(env, RandomPolicy(env), seed=0, on_step=StepProgress(quiet, interval_s=1e9))
+    lines = quiet.getvalue().splitlines()  # the reset's line and the end's: nothing between
+    assert len(lines) == 2 and lines[0].startswith("  step 0/10,") and lines[1] == last
