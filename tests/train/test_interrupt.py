@@ -40,13 +40,6 @@ def tiny_config(small_scenario: ScenarioConfig, tmp_path: Path, total_steps: int
     return path
 
 
-def run_acp(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "SDL_VIDEODRIVER": "dummy"}
-    return subprocess.run(
-        [*ACP, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=300
-    )
-
-
 def test_ctrl_c_before_the_first_checkpoint_leaves_a_folder_a_rerun_accepts(
     small_scenario: ScenarioConfig, tmp_path: Path
 ) -> None:
@@ -71,10 +64,9 @@ def test_ctrl_c_before_the_first_checkpoint_leaves_a_folder_a_rerun_accepts(
     assert proc.returncode == 130 and "interrupted" in stderr
     assert (out / CONFIG_FILE).is_file() and latest_checkpoint(out) is None
     # a rerun and a --resume both start the run afresh
-    short_run = tiny_config(small_scenario, tmp_path, total_steps=32)
-    result = run_acp("train", str(short_run), "--out", str(out), "--resume", cwd=tmp_path)
-    assert result.returncode == 0, result.stderr
-    assert (out / "model.zip").is_file()
+    short_run = load_train_config(tiny_config(small_scenario, tmp_path, total_steps=32))
+    result = train(short_run, out, resume=True)
+    assert result.num_timesteps == 32 and (out / "model.zip").is_file()
     # a folder that holds a trained model is still refused without --resume
     with pytest.raises(ValueError, match="already holds a run"):
-        train(load_train_config(short_run), out)
+        train(short_run, out)
