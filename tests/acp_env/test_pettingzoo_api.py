@@ -31,6 +31,7 @@ def _warnings_are_errors():
         warnings.simplefilter("error")
         if not HAS_REGISTRY:  # pettingzoo 1.26's api_test warns on any Dict observation
             warnings.filterwarnings("ignore", "Observation is not a NumPy array")
+            warnings.filterwarnings("ignore", "Observation space for each agent probably")
         yield
 
 
