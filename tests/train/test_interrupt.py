@@ -53,6 +53,8 @@ def test_ctrl_c_before_the_first_checkpoint_leaves_a_folder_a_rerun_accepts(
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # a shell's background job inherits SIGINT ignored, and Python then keeps it ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 120
     while not (out / "tb").exists() and proc.poll() is None and time.monotonic() < deadline:
