@@ -1,4 +1,8 @@
-"""Tianshou 2.x: ``PettingZooEnv`` (on the AEC env) + ``Collector`` over a vector of copies."""
+"""Tianshou 2.x: ``PettingZooEnv`` (on the AEC env) + ``Collector``.
+
+One env copy and a plain ``ReplayBuffer``: Tianshou's ``VectorReplayBuffer`` (needed for several
+copies) JIT-compiles its numba kernels on creation, about 20 s here, which says nothing about acp.
+"""
 
 from __future__ import annotations
 
@@ -36,12 +40,12 @@ def test_collector_runs_whole_episodes(small_scenario: ScenarioConfig) -> None:
     policy = ts_marl.MultiAgentPolicy(
         {a: UniformPolicy(env.action_space, seed=i) for i, a in enumerate(env.agents)}
     )
-    venv = ts_env.DummyVectorEnv([make, make])
-    venv.seed([0, 1])
-    collector = ts_data.Collector(policy, venv, ts_data.VectorReplayBuffer(100, 2))
-    stats = collector.collect(n_step=80, reset_before_collect=True)
+    venv = ts_env.DummyVectorEnv([make])
+    venv.seed([0])
+    collector = ts_data.Collector(policy, venv, ts_data.ReplayBuffer(100))
+    stats = collector.collect(n_step=60, reset_before_collect=True)
     # AEC: one step per robot turn, so an episode of 10 env steps is 20 Tianshou steps
-    assert stats.n_collected_steps == 80
-    assert stats.n_collected_episodes == 4 and set(stats.lens) == {20}
-    assert stats.returns.shape == (4, 2)  # one return per robot: the team reward, the same
+    assert stats.n_collected_steps == 60 and len(collector.buffer) == 60
+    assert stats.n_collected_episodes == 3 and set(stats.lens) == {20}
+    assert stats.returns.shape == (3, 2)  # one return per robot: the team reward, the same
     np.testing.assert_allclose(stats.returns[:, 0], stats.returns[:, 1])
