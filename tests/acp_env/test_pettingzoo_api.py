@@ -6,12 +6,21 @@ import warnings
 
 import pettingzoo
 import pytest
-from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, seed_test, state_test
+from pettingzoo.test import (
+    api_test,
+    max_cycles_test,
+    parallel_api_test,
+    parallel_seed_test,
+    seed_test,
+    state_test,
+)
 
 import acp_env
 from acp_env.config import ScenarioConfig
 
 SCENARIOS = acp_env.list_scenarios()
+HAS_REGISTRY = hasattr(pettingzoo, "parallel_registry")  # pettingzoo >= 1.28
+needs_registry = pytest.mark.skipif(not HAS_REGISTRY, reason="pettingzoo < 1.28: no registry")
 SHORT = {"episode.max_time": 3.0}  # 15 steps: the API tests also see the episode end
 
 
@@ -20,6 +29,9 @@ def _warnings_are_errors():
     """PettingZoo reports many API problems only as warnings."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        if not HAS_REGISTRY:  # pettingzoo 1.26's api_test warns on any Dict observation
+            warnings.filterwarnings("ignore", "Observation is not a NumPy array")
+            warnings.filterwarnings("ignore", "Observation space for each agent probably")
         yield
 
 
@@ -32,8 +44,7 @@ def test_parallel_api(name: str) -> None:
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_parallel_seed(name: str) -> None:
     parallel_seed_test(lambda: acp_env.parallel_env(name), num_cycles=15)
-    # across the episode end too: the final infos carry the metrics, with None (never NaN,
-    # which PettingZoo's data_equivalence would find unequal to itself) for what did not happen
+    # across the episode end too
     parallel_seed_test(lambda: acp_env.parallel_env(name, **SHORT), num_cycles=30)
 
 
@@ -56,9 +67,25 @@ def test_apis_on_a_hand_made_scenario(small_scenario: ScenarioConfig) -> None:
     api_test(acp_env.env(small_scenario, **SHORT), num_cycles=30)
 
 
+@needs_registry
 def test_registered_with_pettingzoo() -> None:
     for name in SCENARIOS:
         env = pettingzoo.make("parallel", f"acp/{name}-v0")
         assert isinstance(env, acp_env.ACPParallelEnv) and env.config.name == name
     aec = pettingzoo.make("aec", "acp/search-v0", **{"robots.count": 2})
     assert aec.possible_agents == ["robot_0", "robot_1"]
+
+
+def test_max_cycles() -> None:
+    """PettingZoo's own test: ``parallel_env(max_cycles=4)`` and ``env(max_cycles=4)``."""
+    max_cycles_test(acp_env)
+    if not HAS_REGISTRY:
+        return
+    env = pettingzoo.make("parallel", "acp/two_rooms-v0", max_cycles=50)
+    assert env.max_steps == 50 and env.max_time == pytest.approx(50 * env.dt)
+    env.reset(seed=0)
+    steps = 0
+    while env.agents:
+        _, _, terminations, truncations, _ = env.step({a: [0.0, 0.0] for a in env.agents})
+        steps += 1
+    assert steps == 50 and all(truncations.values()) and not any(terminations.values())

@@ -64,7 +64,7 @@ def test_clear_terminates_on_the_step_the_mass_drops() -> None:
     _, rewards, terminations, truncations, infos = env.step(actions)
     assert all(terminations.values()) and not any(truncations.values())
     assert env.agents == []
-    metrics = infos["robot_0"].get("acp_episode", infos["robot_0"].get("episode"))
+    metrics = env.unwrapped.episode_metrics()
     assert metrics["completion_time_s"] == pytest.approx(env.unwrapped.dt)
     assert metrics["steps"] == 1
     # the reward of that step is the drop from the reset belief's mass to zero
