@@ -334,10 +334,12 @@ def test_consistent_is_a_balanced_partition_whoever_computes_it(
     else:  # all weights zero: the counts are balanced instead
         sizes = np.bincount(owners, minlength=n_robots)
         assert np.all(np.abs(sizes - n / n_robots) < 1.0)
-    # Contiguous slabs: owners never decrease along the axis order.
+    # Contiguous slabs: owners never decrease along the axis order. The projection is computed
+    # term by term as the allocation does (a matmul may round differently in the last bit, and
+    # then two particles a few 1e-15 m apart could swap places in the order).
     direction = axis[1] - axis[0]
     offsets = positions - axis[0]
-    along = offsets @ direction
+    along = offsets[:, 0] * direction[0] + offsets[:, 1] * direction[1]
     across = offsets[:, 1] * direction[0] - offsets[:, 0] * direction[1]
     order = np.lexsort((np.arange(n), across, along))
     assert np.all(np.diff(owners[order]) >= 0)
@@ -495,3 +497,18 @@ def test_other_functions_reject_bad_input() -> None:
         fixed_area_owners(np.zeros((2, 2)), [0.0], [0, 0], [1, 0])
     with pytest.raises(ValueError, match="p_ini and p_end must differ"):
         fixed_area_owners(np.zeros((2, 2)), [0.0, 1.0], [1, 0], [1, 0])
+
+
+def test_consistent_slabs_with_particles_a_rounding_error_apart() -> None:
+    """Hypothesis's counterexample: two zero-weight particles 6e-15 m apart on a long axis."""
+    positions = np.array([[0.0, 6.09e-15], [6.09e-15, 6.09e-15]])
+    weights = np.zeros(2)
+    axis = (np.array([54.42, 1.0]), np.array([1.0, 12.0]))
+    owners = consistent_owners(positions, weights, 2, *axis)
+    direction = axis[1] - axis[0]
+    offsets = positions - axis[0]
+    along = offsets[:, 0] * direction[0] + offsets[:, 1] * direction[1]
+    across = offsets[:, 1] * direction[0] - offsets[:, 0] * direction[1]
+    order = np.lexsort((np.arange(2), across, along))
+    assert np.all(np.diff(owners[order]) >= 0)
+    assert sorted(owners.tolist()) == [0, 1]
