@@ -24,6 +24,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from acp_env.backend import env_kernels
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
 
@@ -147,7 +148,10 @@ class ParticleFilter:
             self._set_log_weights(np.log(w))
 
     def _set_log_weights(self, log_w: FloatArray) -> None:
-        shifted = log_w - log_w.max()
+        self._normalise_shifted(log_w - log_w.max())
+
+    def _normalise_shifted(self, shifted: FloatArray) -> None:
+        """Store the weights for log-weights ``shifted`` whose max is 0 (numpy's exp)."""
         w = np.exp(shifted)
         total = w.sum()
         w /= total
@@ -162,6 +166,19 @@ class ParticleFilter:
     def predict(self, rng: np.random.Generator) -> None:
         """Random walk with σ per axis; moves that cross a wall are rejected (particle stays)."""
         proposals = rng.standard_normal(self.positions.shape)
+        kernels = env_kernels()
+        if kernels is not None:
+            fp = self.floorplan
+            kernels.pf_predict(
+                self.positions,
+                self._rects,
+                proposals,
+                self.sigma,
+                fp.wall_thickness**2,
+                0.5 * fp.wall_thickness,
+                *fp.kernel_geometry(),
+            )
+            return
         proposals *= self.sigma
         proposals += self.positions
         rects = self.floorplan.free_rect_index(proposals)
@@ -194,10 +211,18 @@ class ParticleFilter:
         if len(xy) != len(z):
             raise ValueError(f"update: {len(xy)} robot positions but {len(z)} readings")
         self.last_collapse = None
-        log_w = self.log_weights + self._log_likelihood(self.positions, xy, z, sensor)
-        if np.isfinite(log_w.max()):
-            self._set_log_weights(log_w)
-            return
+        kernels = env_kernels()
+        if kernels is not None:
+            total = sensor.log_posterior(self._log_weights, self.positions, xy, z)
+            finite, shifted = kernels.shift_by_max(total)
+            if finite:
+                self._normalise_shifted(shifted)
+                return
+        else:
+            log_w = self.log_weights + self._log_likelihood(self.positions, xy, z, sensor)
+            if np.isfinite(log_w.max()):
+                self._set_log_weights(log_w)
+                return
         # collapse: no particle explains the readings
         self.n_collapses += 1
         if rng is not None:
@@ -222,9 +247,15 @@ class ParticleFilter:
             and self.effective_sample_size() >= self.ess_threshold * self.n_particles
         ):
             return False
-        idx = systematic_resample(self.weights, rng)
-        self.positions = np.take(self.positions, idx, axis=0)
-        self._rects = np.take(self._rects, idx)
+        kernels = env_kernels()
+        if kernels is not None:
+            self.positions, self._rects = kernels.pf_resample(
+                self.positions, self._rects, self.weights, rng.random()
+            )
+        else:
+            idx = systematic_resample(self.weights, rng)
+            self.positions = np.take(self.positions, idx, axis=0)
+            self._rects = np.take(self._rects, idx)
         self._store_uniform()
         return True
 

@@ -332,9 +332,10 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         return v * self.config.robots.max_speed
 
     def _sense(self) -> None:
-        target = self.target.position
-        for i, xy in enumerate(self.world.positions):
-            self._readings[i], self._detections[i] = self.sensor.sample(xy, target, self._rng)
+        # one draw per robot, in robot order: the same stream as a sensor.sample call per robot
+        self._readings, self._detections = self.sensor.sample_many(
+            self.world.positions, self.target.position, self._rng.random(self.n_robots)
+        )
         if self._detections.any() and self._first_detection is None:
             self._first_detection = self.sim_time + self.dt
 

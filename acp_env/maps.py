@@ -23,11 +23,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from acp_env.backend import env_kernels
 from acp_env.config import MapConfig, ScenarioError
 
 __all__ = ["Door", "FloorPlan", "Rect"]
@@ -123,6 +125,7 @@ class FloorPlan:
         self.bounds = Rect(min(xs), max(xe), min(ys), max(ye))  # everything drawn [m]
         cs = self.cell_size
         self.origin = np.array([self.bounds.x0, self.bounds.y0])  # lower-left corner [m]
+        self._geometry: tuple[Any, ...] | None = None
         self.shape = (
             math.ceil((self.bounds.y1 - self.bounds.y0) / cs),
             math.ceil((self.bounds.x1 - self.bounds.x0) / cs),
@@ -235,6 +238,7 @@ class FloorPlan:
                 raise ScenarioError("map: the raster border must be wall")
         label[interior & (ids[1] < 0)] = ids[0][interior & (ids[1] < 0)]
         self._cell_label = label.reshape(-1).astype(np.intp)
+        self._cell_label16 = label.reshape(-1)  # the same labels, cache-friendly for kernels
         centres = self.cell_centers().reshape(-1, 2)
         self.valid = self.is_valid(centres).reshape(rows, cols)
         self.accessible = self.is_accessible(centres).reshape(rows, cols)
@@ -245,6 +249,7 @@ class FloorPlan:
             self.accessible,
             self.clearance,
             self._cell_label,
+            self._cell_label16,
             self._cell_ids,
             self._free_bounds,
             self._free_accessible,
@@ -256,6 +261,23 @@ class FloorPlan:
         self.valid_area = float(sum(r.area for r in self.free_rects))
 
     # ------------------------------------------------------------------ queries
+
+    def kernel_geometry(self) -> tuple[Any, ...]:
+        """The arrays and scalars of the point test, as the compiled kernels take them:
+        ``(label (R·C,) int16, ids (2, R·C) int16, bounds (K, 4) [m], ox, oy [m], 1/cell [1/m],
+        rows, cols)`` (see :mod:`acp_env._kernels.env`)."""
+        if self._geometry is None:
+            self._geometry = (
+                self._cell_label16,
+                self._cell_ids,
+                self._free_bounds,
+                float(self.origin[0]),
+                float(self.origin[1]),
+                1.0 / self.cell_size,
+                int(self.shape[0]),
+                int(self.shape[1]),
+            )
+        return self._geometry
 
     def cell_centers(self) -> FloatArray:
         """(rows, cols, 2) cell centres [m]."""
@@ -275,6 +297,11 @@ class FloorPlan:
     def free_rect_index(self, points: FloatArray) -> NDArray[np.int64]:
         """Index into ``free_rects`` of a free rectangle holding each point, or -1 (in a wall)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        kernels = env_kernels()
+        if kernels is not None:
+            return kernels.free_rect_index(
+                np.ascontiguousarray(pts), *self.kernel_geometry()
+            )
         rows, cols = self.shape
         inv = 1.0 / self.cell_size
         # Points off the raster (and NaN) clamp onto its border cells, which are walls (-1).

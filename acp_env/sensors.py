@@ -12,17 +12,32 @@ positive at rate ``fp`` or nothing). Every function is vectorised over points.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import erfc
 
+from acp_env.backend import env_kernels
 from acp_env.config import SensorConfig
 from acp_env.maps import FloorPlan
 
 __all__ = ["RFIDSensor"]
 
 FloatArray = NDArray[np.float64]
+
+# geometry of a one-cell all-wall plan, for kernels called without a floor plan (never read)
+_NO_GEOMETRY: tuple[Any, ...] = (
+    1.0,
+    np.full(1, -1, np.int16),
+    np.full((2, 1), -1, np.int16),
+    np.zeros((1, 4)),
+    0.0,
+    0.0,
+    1.0,
+    1,
+    1,
+)
 
 
 class RFIDSensor:
@@ -40,6 +55,17 @@ class RFIDSensor:
         if self.occlusion and floorplan is None:
             raise ValueError("RFIDSensor: occlusion=True needs the floorplan")
         self._scale = 1.0 / (math.sqrt(2.0) * self.spread)
+        self._gain = 1.0 - self.fp - self.fn
+        with np.errstate(divide="ignore"):  # numpy's log, as the reference computes it
+            self._log_rest = np.log(np.array([1.0 - self.fp, self.fp]))
+        self._log_rest.flags.writeable = False
+
+    def _geometry(self) -> tuple[Any, ...]:
+        """``(wall_thickness², *FloorPlan.kernel_geometry())`` (a dummy one-cell plan without a
+        floor plan: it is only read with occlusion, which needs the floor plan)."""
+        if self.floorplan is None:
+            return _NO_GEOMETRY
+        return (self.floorplan.wall_thickness**2, *self.floorplan.kernel_geometry())
 
     def profile(self, distances: FloatArray) -> FloatArray:
         """p(d) of the ideal reader, (N,) in [0, 1]; 0 from ``max_range`` on."""
@@ -148,6 +174,8 @@ class RFIDSensor:
         pass; only (robot, point) pairs within ``max_range`` are evaluated. A value is ``-inf``
         where a reading is impossible (a positive reading out of range with ``fp = 0``).
         """
+        if env_kernels() is not None:
+            return self.log_posterior(np.zeros(len(points)), points, robot_xy, readings)
         n = len(points)
         r2 = self.max_range**2
         dx = points[None, :, 0] - robot_xy[:, 0, None]
@@ -178,6 +206,72 @@ class RFIDSensor:
             total[~seen] = -math.inf
         return total
 
+    def log_posterior(
+        self,
+        prior: FloatArray,
+        points: FloatArray,
+        robot_xy: FloatArray,
+        readings: NDArray[np.bool_],
+    ) -> FloatArray:
+        """(N,) ``prior`` + :meth:`log_likelihood_many`, with the compiled kernels.
+
+        The pairs' likelihoods come from a kernel, their ``log`` from numpy (so that the values
+        are numpy's to the last bit), the sums from a second kernel in the reference's order.
+        """
+        kernels = env_kernels()
+        assert kernels is not None, "log_posterior needs the numba backend"
+        z = np.ascontiguousarray(readings, dtype=np.bool_)
+        robot, point, likelihood = kernels.likelihood_pairs(
+            np.ascontiguousarray(points, dtype=np.float64),
+            np.ascontiguousarray(robot_xy, dtype=np.float64).reshape(-1, 2),
+            z,
+            self.max_range**2,
+            self.r50,
+            self._scale,
+            self.fp,
+            self._gain,
+            bool(self.occlusion),
+            *self._geometry(),
+        )
+        with np.errstate(divide="ignore"):
+            values = np.log(likelihood)
+        return kernels.sum_log_likelihood(
+            prior, robot, point, values, z, self.fp, self._log_rest
+        )
+
+    def sample_many(
+        self, robot_xy: FloatArray, target_xy: FloatArray, uniforms: FloatArray
+    ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        """Every robot's reading of the true target, given one U[0, 1) draw per robot.
+
+        robot_xy (m, 2) [m], target_xy (2,) [m], uniforms (m,) (``rng.random(m)`` draws what
+        ``m`` calls of :meth:`sample` draw). Returns ``(readings, true_detections)``, (m,) bool.
+        """
+        xy = np.ascontiguousarray(robot_xy, dtype=np.float64).reshape(-1, 2)
+        u = np.asarray(uniforms, dtype=np.float64).reshape(-1)
+        if len(u) != len(xy):
+            raise ValueError(f"sample_many: {len(xy)} robot positions but {len(u)} uniforms")
+        kernels = env_kernels()
+        if kernels is not None:
+            return kernels.sample_readings(
+                xy,
+                float(target_xy[0]),
+                float(target_xy[1]),
+                u,
+                self.max_range,
+                self.r50,
+                self._scale,
+                self.fp,
+                self._gain,
+                bool(self.occlusion),
+                *self._geometry(),
+            )
+        readings = np.zeros(len(xy), dtype=bool)
+        detections = np.zeros(len(xy), dtype=bool)
+        for i in range(len(xy)):
+            readings[i], detections[i] = self._reading(xy[i], target_xy, float(u[i]))
+        return readings, detections
+
     def sample(
         self, robot_xy: FloatArray, target_xy: FloatArray, rng: np.random.Generator
     ) -> tuple[bool, bool]:
@@ -185,6 +279,10 @@ class RFIDSensor:
 
         A true detection is a positive reading caused by the tag (not a false positive).
         """
+        return self._reading(robot_xy, target_xy, rng.random())
+
+    def _reading(self, robot_xy: FloatArray, target_xy: FloatArray, u: float) -> tuple[bool, bool]:
+        """The numpy reference of one reading with the uniform draw ``u``."""
         rx, ry = float(robot_xy[0]), float(robot_xy[1])
         tx, ty = float(target_xy[0]), float(target_xy[1])
         d = math.hypot(tx - rx, ty - ry)
@@ -195,6 +293,5 @@ class RFIDSensor:
             and not self._visible(np.array([rx, ry]), np.array([[tx, ty]]))[0]
         ):
             p = 0.0
-        u = rng.random()
         p_tag = (1.0 - self.fp - self.fn) * p
         return bool(u < p_tag + self.fp), bool(u < p_tag)

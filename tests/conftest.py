@@ -20,12 +20,21 @@ The rooms differ in size and the map is wider than tall, so swapped axes fail th
 from __future__ import annotations
 
 import copy
+import os
+from pathlib import Path
 from typing import Any
 
 import pytest
 
 from acp_env.config import MapConfig, ScenarioConfig
 from acp_env.maps import FloorPlan
+
+# One numba cache for the whole run (and the next ones), shared with the subprocesses the tests
+# start, so compiled kernels are built once: set before the
+# first kernel is compiled (acp_env imports numba only then).
+os.environ.setdefault(
+    "NUMBA_CACHE_DIR", str(Path(__file__).resolve().parent.parent / ".pytest_cache" / "numba")
+)
 
 SMALL_MAP: dict[str, Any] = {
     "wall_thickness": 0.3,

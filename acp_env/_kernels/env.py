@@ -1,0 +1,624 @@
+"""Compiled env kernels: floor-plan point tests, the fused particle-filter step, sensor readings,
+belief summaries and observation rasters.
+
+Every kernel reproduces its numpy reference operation by operation (same formulas, same order
+of floating-point operations, numpy's pairwise summation where numpy sums), so positions,
+resampling indices, readings and rasters are bit for bit those of the reference. The exceptions
+are ``log``/``exp``, which here are the C library's (numpy's SIMD versions may differ in the last
+bit); ``erfc`` is a port of scipy's (cephes) so that it matches ``scipy.special.erfc`` exactly.
+
+Floor-plan arrays (from :class:`acp_env.maps.FloorPlan`, see ``FloorPlan.kernel_geometry``):
+``label`` (R·C,) int16 cell label (k: inside free rectangle k; -1: wall; -2: test exactly),
+``ids`` (2, R·C) int16 the free rectangles overlapping each cell, ``bounds`` (K, 4) float64
+``[x0, x1, y0, y1]`` [m], ``origin`` (2,) [m], ``inv_cell`` [1/m], ``rows``, ``cols``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from acp_env._kernels import inline, kernel
+
+# ------------------------------------------------------------------------------ numerics
+
+# cephes ndtr.c coefficients (as in scipy.special.erfc)
+_ERFC_P = np.array(
+    [
+        2.46196981473530512524e-10,
+        5.64189564831068821977e-1,
+        7.46321056442269912687e0,
+        4.86371970985681366614e1,
+        1.96520832956077098242e2,
+        5.26445194995477358631e2,
+        9.34528527171957607540e2,
+        1.02755188689515710272e3,
+        5.57535335369399327526e2,
+    ]
+)
+_ERFC_Q = np.array(
+    [
+        1.32281951154744992508e1,
+        8.67072140885989742329e1,
+        3.54937778887819891062e2,
+        9.75708501743205489753e2,
+        1.82390916687909736289e3,
+        2.24633760818710981792e3,
+        1.65666309194161350182e3,
+        5.57535340817727675546e2,
+    ]
+)
+_ERFC_R = np.array(
+    [
+        5.64189583547755073984e-1,
+        1.27536670759978104416e0,
+        5.01905042251180477414e0,
+        6.16021097993053585195e0,
+        7.40974269950448939160e0,
+        2.97886665372100240670e0,
+    ]
+)
+_ERFC_S = np.array(
+    [
+        2.26052863220117276590e0,
+        9.39603524938001434673e0,
+        1.20489539808096656605e1,
+        1.70814450747565897222e1,
+        9.60896809063285878198e0,
+        3.36907645100081516050e0,
+    ]
+)
+_ERF_T = np.array(
+    [
+        9.60497373987051638749e0,
+        9.00260197203842689217e1,
+        2.23200534594684319226e3,
+        7.00332514112805075473e3,
+        5.55923013010394962768e4,
+    ]
+)
+_ERF_U = np.array(
+    [
+        3.35617141647503099647e1,
+        5.21357949780152679795e2,
+        4.59432382970980127987e3,
+        2.26290000613890934246e4,
+        4.92673942608635921086e4,
+    ]
+)
+_MAXLOG = 7.09782712893383996843e2
+
+
+@inline
+def _polevl(x: float, c: np.ndarray) -> float:
+    acc = c[0]
+    for i in range(1, c.size):
+        acc = acc * x + c[i]
+    return acc
+
+
+@inline
+def _p1evl(x: float, c: np.ndarray) -> float:
+    acc = x + c[0]
+    for i in range(1, c.size):
+        acc = acc * x + c[i]
+    return acc
+
+
+@inline
+def erfc(a: float) -> float:
+    """``scipy.special.erfc`` (cephes), bit for bit."""
+    if math.isnan(a):
+        return a
+    x = -a if a < 0.0 else a
+    if x < 1.0:  # 1 - erf(a), with erf(-a) = -erf(a)
+        z = x * x
+        e = x * _polevl(z, _ERF_T) / _p1evl(z, _ERF_U)
+        return 1.0 - (-e if a < 0.0 else e)
+    z = -a * a
+    if z < -_MAXLOG:
+        return 2.0 if a < 0.0 else 0.0
+    z = math.exp(z)
+    if x < 8.0:
+        p = _polevl(x, _ERFC_P)
+        q = _p1evl(x, _ERFC_Q)
+    else:
+        p = _polevl(x, _ERFC_R)
+        q = _p1evl(x, _ERFC_S)
+    y = (z * p) / q
+    if a < 0.0:
+        y = 2.0 - y
+    if y != 0.0:
+        return y
+    return 2.0 if a < 0.0 else 0.0
+
+
+@kernel
+def erfc_many(a: np.ndarray) -> np.ndarray:
+    """(n,) ``erfc`` of (n,) float64 (for the tests)."""
+    out = np.empty(a.size)
+    for i in range(a.size):
+        out[i] = erfc(a[i])
+    return out
+
+
+@inline
+def _sum_block(a: np.ndarray, lo: int, n: int) -> float:
+    """numpy's pairwise-sum leaf (n <= 128): 8 running sums, combined as a tree."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = lo + 8
+    end8 = lo + n - n % 8
+    while i < end8:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < lo + n:
+        res += a[i]
+        i += 1
+    return res
+
+
+@kernel
+def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """``a[lo:lo+n].sum()`` exactly as numpy sums float64 (pairwise, blocks of 128).
+
+    numpy recurses, splitting n into ``n2 = n//2 - (n//2) % 8`` and ``n - n2``; this walks the
+    same tree with an explicit stack (numba's cache mishandles recursive functions).
+    """
+    if n <= 128:
+        return 0.0 + _sum_block(a, lo, n)
+    starts = np.empty(64, np.int64)
+    sizes = np.empty(64, np.int64)
+    phase = np.zeros(64, np.int64)
+    values = np.empty(64)
+    top, n_values = 0, 0
+    starts[0], sizes[0] = lo, n
+    while top >= 0:
+        s, k = starts[top], sizes[top]
+        if k <= 128:
+            values[n_values] = _sum_block(a, s, k)
+            n_values += 1
+            top -= 1
+            continue
+        half = k // 2
+        half -= half % 8
+        if phase[top] == 0:
+            phase[top] = 1
+            top += 1
+            starts[top], sizes[top], phase[top] = s, half, 0
+        elif phase[top] == 1:
+            phase[top] = 2
+            top += 1
+            starts[top], sizes[top], phase[top] = s + half, k - half, 0
+        else:
+            values[n_values - 2] = values[n_values - 2] + values[n_values - 1]
+            n_values -= 1
+            top -= 1
+    return 0.0 + values[0]
+
+
+# ------------------------------------------------------------------------------ geometry
+
+
+@inline
+def _rect_of(
+    x: float,
+    y: float,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> int:
+    """``FloorPlan.free_rect_index`` of one point: a free rectangle holding it, or -1."""
+    u = int((x - ox) * inv_cell)
+    v = int((y - oy) * inv_cell)
+    u = min(max(u, 0), cols - 1)
+    v = min(max(v, 0), rows - 1)
+    f = v * cols + u
+    k = label[f]
+    if k != -2:
+        return k
+    k0 = ids[0, f]
+    if k0 >= 0 and bounds[k0, 0] <= x <= bounds[k0, 1] and bounds[k0, 2] <= y <= bounds[k0, 3]:
+        return k0
+    k1 = ids[1, f]
+    if k1 >= 0 and bounds[k1, 0] <= x <= bounds[k1, 1] and bounds[k1, 2] <= y <= bounds[k1, 3]:
+        return k1
+    return -1
+
+
+@kernel
+def free_rect_index(
+    points: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> np.ndarray:
+    """(N,) int64 ``FloorPlan.free_rect_index`` of points (N, 2)."""
+    out = np.empty(points.shape[0], np.int64)
+    for i in range(points.shape[0]):
+        out[i] = _rect_of(
+            points[i, 0], points[i, 1], label, ids, bounds, ox, oy, inv_cell, rows, cols
+        )
+    return out
+
+
+@inline
+def _inner_clear(
+    sx: float,
+    sy: float,
+    dx: float,
+    dy: float,
+    n_inner: int,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> bool:
+    """True if every inner sample ``s + (j / n_inner)·d``, 0 < j < n_inner, is in free space."""
+    for j in range(1, n_inner):
+        f = j / n_inner
+        if _rect_of(sx + f * dx, sy + f * dy, label, ids, bounds, ox, oy, inv_cell, rows, cols) < 0:
+            return False
+    return True
+
+
+# ------------------------------------------------------------------------------ particle filter
+
+
+@kernel
+def pf_predict(
+    positions: np.ndarray,
+    rects: np.ndarray,
+    normals: np.ndarray,
+    sigma: float,
+    wall2: float,
+    step: float,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> None:
+    """``ParticleFilter.predict`` in place: random walk ``positions + sigma·normals`` (N, 2);
+    a move ending outside free space or whose inner samples (every ``step`` m, the count set by
+    the longest candidate move, as in ``FloorPlan.inner_free``) hit a wall is rejected.
+
+    ``wall2`` is the squared wall thickness: shorter moves, and moves within one free rectangle,
+    need no inner samples.
+    """
+    n = positions.shape[0]
+    px = np.empty(n)
+    py = np.empty(n)
+    new_rect = np.empty(n, np.int64)
+    candidate = np.zeros(n, np.bool_)
+    longest2 = -1.0
+    for i in range(n):
+        x = normals[i, 0] * sigma + positions[i, 0]
+        y = normals[i, 1] * sigma + positions[i, 1]
+        px[i], py[i] = x, y
+        k = _rect_of(x, y, label, ids, bounds, ox, oy, inv_cell, rows, cols)
+        new_rect[i] = k
+        if k >= 0 and k != rects[i]:
+            dx = x - positions[i, 0]
+            dy = y - positions[i, 1]
+            length2 = dx * dx + dy * dy
+            if length2 >= wall2:
+                candidate[i] = True
+                longest2 = max(longest2, length2)
+    n_inner = math.ceil(math.sqrt(longest2) / step) if longest2 >= 0.0 else 0
+    for i in range(n):
+        k = new_rect[i]
+        if k < 0:
+            continue
+        if candidate[i]:
+            sx, sy = positions[i, 0], positions[i, 1]
+            if not _inner_clear(
+                sx,
+                sy,
+                px[i] - sx,
+                py[i] - sy,
+                n_inner,
+                label,
+                ids,
+                bounds,
+                ox,
+                oy,
+                inv_cell,
+                rows,
+                cols,
+            ):
+                continue
+        positions[i, 0] = px[i]
+        positions[i, 1] = py[i]
+        rects[i] = k
+
+
+@kernel
+def likelihood_pairs(
+    points: np.ndarray,
+    robot_xy: np.ndarray,
+    readings: np.ndarray,
+    r2: float,
+    r50: float,
+    scale: float,
+    fp: float,
+    gain: float,
+    occlusion: bool,
+    wall2: float,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The in-range (robot, point) pairs of ``RFIDSensor.log_likelihood_many`` and the
+    likelihood of each pair's reading: ``(robot (P,), point (P,), likelihood (P,))``.
+
+    points (N, 2), robot_xy (m, 2) [m], readings (m,) bool; pairs in ``np.nonzero`` order
+    (robot-major); ``r2`` squared range, ``gain`` = 1 - fp - fn. With ``occlusion`` a wall
+    between reader and point (inner samples every 0.1 m, their count set by the longest pair of
+    the batch) zeroes the detection probability. The caller takes numpy's ``log`` of the
+    likelihoods (see the module docstring) and passes it to :func:`sum_log_likelihood`.
+    """
+    n = points.shape[0]
+    m = robot_xy.shape[0]
+    cap = n * m
+    pair_robot = np.empty(cap, np.int64)
+    pair_point = np.empty(cap, np.int64)
+    pair_d2 = np.empty(cap)
+    n_pairs = 0
+    for i in range(m):
+        rx, ry = robot_xy[i, 0], robot_xy[i, 1]
+        for j in range(n):
+            dx = points[j, 0] - rx
+            dy = points[j, 1] - ry
+            d2 = dx * dx
+            d2 += dy * dy
+            if d2 < r2:
+                pair_robot[n_pairs] = i
+                pair_point[n_pairs] = j
+                pair_d2[n_pairs] = d2
+                n_pairs += 1
+    visible = np.ones(n_pairs, np.bool_)
+    if occlusion and n_pairs > 0:
+        robot_rect = np.empty(m, np.int64)
+        for i in range(m):
+            robot_rect[i] = _rect_of(
+                robot_xy[i, 0], robot_xy[i, 1], label, ids, bounds, ox, oy, inv_cell, rows, cols
+            )
+        candidate = np.zeros(n_pairs, np.bool_)
+        longest2 = -1.0
+        for q in range(n_pairs):
+            i, j = pair_robot[q], pair_point[q]
+            a = robot_rect[i]
+            b = _rect_of(
+                points[j, 0], points[j, 1], label, ids, bounds, ox, oy, inv_cell, rows, cols
+            )
+            if a < 0 or b < 0:
+                visible[q] = False
+            elif a != b and pair_d2[q] >= wall2:
+                candidate[q] = True
+                longest2 = max(longest2, pair_d2[q])
+        if longest2 >= 0.0:
+            n_inner = math.ceil(math.sqrt(longest2) / 0.1)
+            for q in range(n_pairs):
+                if candidate[q]:
+                    i, j = pair_robot[q], pair_point[q]
+                    rx, ry = robot_xy[i, 0], robot_xy[i, 1]
+                    visible[q] = _inner_clear(
+                        rx,
+                        ry,
+                        points[j, 0] - rx,
+                        points[j, 1] - ry,
+                        n_inner,
+                        label,
+                        ids,
+                        bounds,
+                        ox,
+                        oy,
+                        inv_cell,
+                        rows,
+                        cols,
+                    )
+    likelihood = np.empty(n_pairs)
+    for q in range(n_pairs):
+        p_det = 0.5 * erfc((math.sqrt(pair_d2[q]) - r50) * scale)
+        if not visible[q]:
+            p_det = p_det * 0.0
+        p_true = fp + gain * p_det
+        likelihood[q] = p_true if readings[pair_robot[q]] else 1.0 - p_true
+    return pair_robot[:n_pairs], pair_point[:n_pairs], likelihood
+
+
+@kernel
+def sum_log_likelihood(
+    prior: np.ndarray,
+    pair_robot: np.ndarray,
+    pair_point: np.ndarray,
+    values: np.ndarray,
+    readings: np.ndarray,
+    fp: float,
+    log_rest: np.ndarray,
+) -> np.ndarray:
+    """(N,) ``prior`` + the summed log-likelihood of every robot's reading.
+
+    ``values`` (P,) are the pairs' log-likelihoods; out of range a reading's log-likelihood is
+    ``log_rest[1]`` (positive) or ``log_rest[0]`` (negative), numpy's ``log(fp)`` and
+    ``log(1 - fp)``; where that is impossible (``fp = 0``) the points out of this robot's range
+    get -inf. The sums run in the reference's order (a ``bincount`` over the pairs, then numpy's
+    pairwise sum of the per-robot rest).
+    """
+    n = prior.size
+    m = readings.size
+    finite_rest = np.empty(m)
+    impossible = np.zeros(m, np.bool_)
+    for i in range(m):
+        rest = fp if readings[i] else 1.0 - fp
+        impossible[i] = rest <= 0.0
+        if impossible[i]:
+            finite_rest[i] = 0.0
+        else:
+            finite_rest[i] = log_rest[1] if readings[i] else log_rest[0]
+    total = np.zeros(n)
+    for q in range(pair_point.size):
+        total[pair_point[q]] += values[q] - finite_rest[pair_robot[q]]
+    rest_sum = pairwise_sum(finite_rest, 0, m)
+    for j in range(n):
+        total[j] += rest_sum
+    for i in range(m):
+        if impossible[i]:
+            seen = np.zeros(n, np.bool_)
+            for q in range(pair_point.size):
+                if pair_robot[q] == i:
+                    seen[pair_point[q]] = True
+            for j in range(n):
+                if not seen[j]:
+                    total[j] = -math.inf
+    for j in range(n):
+        total[j] = prior[j] + total[j]
+    return total
+
+
+@kernel
+def shift_by_max(log_w: np.ndarray) -> tuple[bool, np.ndarray]:
+    """``(finite, log_w - max(log_w))``; ``finite`` is False if the max is not finite."""
+    top = -math.inf
+    for i in range(log_w.size):
+        if log_w[i] > top or math.isnan(log_w[i]):
+            top = log_w[i]
+    if not math.isfinite(top):
+        return False, log_w
+    shifted = np.empty(log_w.size)
+    for i in range(log_w.size):
+        shifted[i] = log_w[i] - top
+    return True, shifted
+
+
+@kernel
+def systematic_resample(weights: np.ndarray, u: float) -> np.ndarray:
+    """``acp_env.belief.systematic_resample`` with the uniform draw ``u`` given: (N,) indices."""
+    n = weights.size
+    cumulative = np.empty(n)
+    acc = 0.0
+    for i in range(n):
+        acc += weights[i]
+        cumulative[i] = acc
+    last = cumulative[n - 1]
+    out = np.empty(n, np.int64)
+    filled = 0
+    previous = 0.0
+    for i in range(n):
+        edge = math.ceil((cumulative[i] / last) * n - u)
+        edge = min(max(edge, 0.0), float(n))
+        count = int(edge - previous)
+        previous = edge
+        for _ in range(count):
+            out[filled] = i
+            filled += 1
+    return out[:filled]
+
+
+@kernel
+def pf_resample(
+    positions: np.ndarray, rects: np.ndarray, weights: np.ndarray, u: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Systematic resampling of the particle set: the new ``(positions, rects)``."""
+    idx = systematic_resample(weights, u)
+    n = idx.size
+    new_positions = np.empty((n, 2))
+    new_rects = np.empty(n, rects.dtype)
+    for i in range(n):
+        j = idx[i]
+        new_positions[i, 0] = positions[j, 0]
+        new_positions[i, 1] = positions[j, 1]
+        new_rects[i] = rects[j]
+    return new_positions, new_rects
+
+
+# ------------------------------------------------------------------------------ sensor
+
+
+@kernel
+def sample_readings(
+    robot_xy: np.ndarray,
+    tx: float,
+    ty: float,
+    u: np.ndarray,
+    max_range: float,
+    r50: float,
+    scale: float,
+    fp: float,
+    gain: float,
+    occlusion: bool,
+    wall2: float,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``RFIDSensor.sample`` for every robot with the uniforms ``u`` (m,): (readings, detections).
+
+    ``math.hypot`` and ``math.erfc`` are the C library's, as in the reference.
+    """
+    m = robot_xy.shape[0]
+    readings = np.zeros(m, np.bool_)
+    detections = np.zeros(m, np.bool_)
+    for i in range(m):
+        rx, ry = robot_xy[i, 0], robot_xy[i, 1]
+        d = math.hypot(tx - rx, ty - ry)
+        p = 0.5 * math.erfc((d - r50) * scale) if d < max_range else 0.0
+        if occlusion and p > 0:
+            a = _rect_of(rx, ry, label, ids, bounds, ox, oy, inv_cell, rows, cols)
+            b = _rect_of(tx, ty, label, ids, bounds, ox, oy, inv_cell, rows, cols)
+            seen = a >= 0 and b >= 0
+            dx, dy = tx - rx, ty - ry
+            length2 = dx * dx + dy * dy
+            if seen and a != b and length2 >= wall2:
+                n_inner = math.ceil(math.sqrt(length2) / 0.1)
+                seen = _inner_clear(
+                    rx, ry, dx, dy, n_inner, label, ids, bounds, ox, oy, inv_cell, rows, cols
+                )
+            if not seen:
+                p = 0.0
+        p_tag = gain * p
+        readings[i] = u[i] < p_tag + fp
+        detections[i] = u[i] < p_tag
+    return readings, detections
