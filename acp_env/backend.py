@@ -50,6 +50,8 @@ class _State:
     numba_ok: bool | None = None  # numba importable and self-tested
     numba_error: str = ""
     warned = False
+    env: ModuleType | None = None  # acp_env._kernels.env once imported
+    allocation: ModuleType | None = None  # acp_env._kernels.allocation once imported
 
 
 _state = _State()
@@ -119,18 +121,22 @@ def env_kernels() -> ModuleType | None:
     """The compiled env kernels (``acp_env._kernels.env``) if the numba backend is active."""
     if (_state.name or get_backend()) != "numba":
         return None
-    from acp_env._kernels import env
+    if _state.env is None:
+        from acp_env._kernels import env
 
-    return env
+        _state.env = env
+    return _state.env
 
 
 def allocation_kernels() -> ModuleType | None:
     """The compiled allocation kernels (``acp_env._kernels.allocation``) under numba."""
     if (_state.name or get_backend()) != "numba":
         return None
-    from acp_env._kernels import allocation
+    if _state.allocation is None:
+        from acp_env._kernels import allocation
 
-    return allocation
+        _state.allocation = allocation
+    return _state.allocation
 
 
 def warmup() -> dict[str, Any]:

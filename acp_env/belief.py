@@ -19,6 +19,7 @@ Contract and shapes:
 from __future__ import annotations
 
 import math
+from types import ModuleType
 from typing import Literal
 
 import numpy as np
@@ -223,7 +224,16 @@ class ParticleFilter:
             if np.isfinite(log_w.max()):
                 self._set_log_weights(log_w)
                 return
-        # collapse: no particle explains the readings
+        self._recover(xy, z, sensor, rng)
+
+    def _recover(
+        self,
+        xy: FloatArray,
+        z: NDArray[np.bool_],
+        sensor: RFIDSensor,
+        rng: np.random.Generator | None,
+    ) -> None:
+        """Collapse: no particle explains the readings. Redraw uniformly, else skip them."""
         self.n_collapses += 1
         if rng is not None:
             fresh = self.floorplan.sample_free(self.n_particles, rng)
@@ -267,8 +277,58 @@ class ParticleFilter:
         rng: np.random.Generator,
     ) -> None:
         """One PF iteration: predict → update (all robots) → resample."""
+        kernels = env_kernels()
+        if kernels is not None and sensor.floorplan in (None, self.floorplan):
+            self._step_compiled(kernels, robot_xy, readings, sensor, rng)
+            return
         self.predict(rng)
         self.update(robot_xy, readings, sensor, rng)
+        self.resample(rng)
+
+    def _step_compiled(
+        self,
+        kernels: ModuleType,
+        robot_xy: FloatArray,
+        readings: NDArray[np.bool_],
+        sensor: RFIDSensor,
+        rng: np.random.Generator,
+    ) -> None:
+        """:meth:`step` in two fused kernels (predict + in-range pairs, posterior + its max);
+        numpy's ``log``/``exp`` between them, the collapse recovery in Python. The same draws
+        from ``rng`` in the same order, the same results."""
+        xy = np.ascontiguousarray(robot_xy, dtype=np.float64).reshape(-1, 2)
+        z = np.ascontiguousarray(readings, dtype=np.bool_).reshape(-1)
+        if len(xy) != len(z):
+            raise ValueError(f"update: {len(xy)} robot positions but {len(z)} readings")
+        fp = self.floorplan
+        normals = rng.standard_normal(self.positions.shape)
+        robot, point, likelihood = kernels.pf_predict_pairs(
+            self.positions,
+            self._rects,
+            normals,
+            self.sigma,
+            0.5 * fp.wall_thickness,
+            xy,
+            z,
+            sensor.max_range**2,
+            sensor.r50,
+            sensor._scale,
+            sensor.fp,
+            sensor._gain,
+            bool(sensor.occlusion),
+            fp.wall_thickness**2,
+            *fp.kernel_geometry(),
+        )
+        with np.errstate(divide="ignore"):
+            values = np.log(likelihood)
+        self.last_collapse = None
+        finite, shifted = kernels.pf_posterior(
+            self._log_weights, robot, point, values, z, sensor.fp, sensor._log_rest
+        )
+        if finite:
+            self._normalise_shifted(shifted)
+        else:
+            self._recover(xy, z, sensor, rng)
         self.resample(rng)
 
     # ---------------------------------------------------------------- summaries
@@ -286,6 +346,11 @@ class ParticleFilter:
 
     def accessible_mass(self) -> float:
         """Belief mass where robots can go (the paper's "clear" criterion)."""
+        kernels = env_kernels()
+        if kernels is not None:
+            return float(
+                kernels.accessible_mass(self.weights, self._rects, self.floorplan._free_accessible)
+            )
         return float(self.weights[self.floorplan.rect_accessible(self._rects)].sum())
 
     def mean(self) -> FloatArray:
@@ -301,9 +366,16 @@ class ParticleFilter:
         fp = self.floorplan
         n_cols = math.ceil((fp.bounds.x1 - fp.bounds.x0) / cell)
         n_rows = math.ceil((fp.bounds.y1 - fp.bounds.y0) / cell)
-        rel = (self.positions - fp.origin) * (1.0 / cell)
-        c = np.minimum(rel[:, 0].astype(np.intp), n_cols - 1)  # particles are inside the bounds
-        r = np.minimum(rel[:, 1].astype(np.intp), n_rows - 1)
-        mass = np.bincount(r * n_cols + c, weights=self.weights, minlength=n_rows * n_cols)
-        mass = mass[mass > 0]
+        kernels = env_kernels()
+        if kernels is not None:
+            ox, oy = float(fp.origin[0]), float(fp.origin[1])
+            mass = kernels.grid_masses(
+                self.positions, self.weights, ox, oy, 1.0 / cell, n_cols, n_rows
+            )
+        else:
+            rel = (self.positions - fp.origin) * (1.0 / cell)
+            c = np.minimum(rel[:, 0].astype(np.intp), n_cols - 1)  # particles are inside the map
+            r = np.minimum(rel[:, 1].astype(np.intp), n_rows - 1)
+            mass = np.bincount(r * n_cols + c, weights=self.weights, minlength=n_rows * n_cols)
+            mass = mass[mass > 0]
         return float(-(mass * np.log(mass)).sum() + 2.0 * math.log(cell))

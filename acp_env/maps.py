@@ -299,9 +299,7 @@ class FloorPlan:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         kernels = env_kernels()
         if kernels is not None:
-            return kernels.free_rect_index(
-                np.ascontiguousarray(pts), *self.kernel_geometry()
-            )
+            return kernels.free_rect_index(np.ascontiguousarray(pts), *self.kernel_geometry())
         rows, cols = self.shape
         inv = 1.0 / self.cell_size
         # Points off the raster (and NaN) clamp onto its border cells, which are walls (-1).

@@ -21,11 +21,13 @@ the fraction of ``max_time`` elapsed.
 from __future__ import annotations
 
 import math
+from types import ModuleType
 
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from acp_env.backend import env_kernels
 from acp_env.maps import FloorPlan
 
 __all__ = ["N_CHANNELS", "STATE_DIM", "ObservationBuilder"]
@@ -128,6 +130,18 @@ class ObservationBuilder:
         The shared raster holds density, obstacles and all robots; pass it with the state
         vectors (``obs[i]["state"]``) to :meth:`global_state` when a state is asked for.
         """
+        kernels = env_kernels()
+        if kernels is not None:
+            return self._build_compiled(
+                kernels,
+                positions,
+                velocities,
+                headings,
+                readings,
+                time_frac,
+                particle_positions,
+                particle_weights,
+            )
         h, w = self.shape
         density = self.density(particle_positions, particle_weights)
         robot_cells = self.cells(positions)
@@ -143,6 +157,30 @@ class ObservationBuilder:
             raster[3, r, c] = 1.0
             obs.append({"belief": raster, "state": states[i]})
         return obs, base[:3]
+
+    def _build_compiled(
+        self,
+        kernels: ModuleType,
+        positions: NDArray[np.float64],
+        velocities: NDArray[np.float64],
+        headings: NDArray[np.float64],
+        readings: NDArray[np.bool_],
+        time_frac: float,
+        particle_positions: NDArray[np.float64],
+        particle_weights: NDArray[np.float64],
+    ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32]]:
+        """:meth:`build` with the rasters from one compiled kernel (the same values)."""
+        rasters, shared = kernels.observation_rasters(
+            particle_positions,
+            particle_weights,
+            np.ascontiguousarray(positions, dtype=np.float64),
+            self.obstacles,
+            float(self.floorplan.origin[0]),
+            float(self.floorplan.origin[1]),
+            1.0 / self.cell,
+        )
+        states = self.state_vectors(positions, velocities, headings, readings, time_frac)
+        return [{"belief": rasters[i], "state": states[i]} for i in range(len(states))], shared
 
     def global_state(
         self,

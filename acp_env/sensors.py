@@ -235,9 +235,7 @@ class RFIDSensor:
         )
         with np.errstate(divide="ignore"):
             values = np.log(likelihood)
-        return kernels.sum_log_likelihood(
-            prior, robot, point, values, z, self.fp, self._log_rest
-        )
+        return kernels.sum_log_likelihood(prior, robot, point, values, z, self.fp, self._log_rest)
 
     def sample_many(
         self, robot_xy: FloatArray, target_xy: FloatArray, uniforms: FloatArray

@@ -529,6 +529,86 @@ def shift_by_max(log_w: np.ndarray) -> tuple[bool, np.ndarray]:
 
 
 @kernel
+def pf_posterior(
+    prior: np.ndarray,
+    pair_robot: np.ndarray,
+    pair_point: np.ndarray,
+    values: np.ndarray,
+    readings: np.ndarray,
+    fp: float,
+    log_rest: np.ndarray,
+) -> tuple[bool, np.ndarray]:
+    """:func:`sum_log_likelihood` then :func:`shift_by_max`, in one call."""
+    return shift_by_max(
+        sum_log_likelihood(prior, pair_robot, pair_point, values, readings, fp, log_rest)
+    )
+
+
+@kernel
+def pf_predict_pairs(
+    positions: np.ndarray,
+    rects: np.ndarray,
+    normals: np.ndarray,
+    sigma: float,
+    step: float,
+    robot_xy: np.ndarray,
+    readings: np.ndarray,
+    r2: float,
+    r50: float,
+    scale: float,
+    fp: float,
+    gain: float,
+    occlusion: bool,
+    wall2: float,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`pf_predict` (in place) then :func:`likelihood_pairs` of the moved particles."""
+    pf_predict(
+        positions,
+        rects,
+        normals,
+        sigma,
+        wall2,
+        step,
+        label,
+        ids,
+        bounds,
+        ox,
+        oy,
+        inv_cell,
+        rows,
+        cols,
+    )
+    return likelihood_pairs(
+        positions,
+        robot_xy,
+        readings,
+        r2,
+        r50,
+        scale,
+        fp,
+        gain,
+        occlusion,
+        wall2,
+        label,
+        ids,
+        bounds,
+        ox,
+        oy,
+        inv_cell,
+        rows,
+        cols,
+    )
+
+
+@kernel
 def systematic_resample(weights: np.ndarray, u: float) -> np.ndarray:
     """``acp_env.belief.systematic_resample`` with the uniform draw ``u`` given: (N,) indices."""
     n = weights.size
@@ -622,3 +702,101 @@ def sample_readings(
         readings[i] = u[i] < p_tag + fp
         detections[i] = u[i] < p_tag
     return readings, detections
+
+
+# ------------------------------------------------------------------------------ belief summaries
+
+
+@kernel
+def accessible_mass(weights: np.ndarray, rects: np.ndarray, rect_accessible: np.ndarray) -> float:
+    """``ParticleFilter.accessible_mass``: numpy's sum of the weights of particles whose free
+    rectangle (``rects`` (N,), -1 in a wall) is accessible (``rect_accessible`` (K,) bool)."""
+    picked = np.empty(weights.size)
+    n = 0
+    for i in range(weights.size):
+        k = rects[i]
+        if k >= 0 and rect_accessible[k]:
+            picked[n] = weights[i]
+            n += 1
+    return pairwise_sum(picked, 0, n)
+
+
+@kernel
+def grid_masses(
+    positions: np.ndarray,
+    weights: np.ndarray,
+    ox: float,
+    oy: float,
+    inv: float,
+    cols: int,
+    rows: int,
+) -> np.ndarray:
+    """The non-zero cell masses of ``ParticleFilter.spatial_entropy``, in cell order.
+
+    Cells of ``1 / inv`` m from ``(ox, oy)``; particles are inside the map, so their column and
+    row are only clipped from above (as in the reference's ``bincount``).
+    """
+    mass = np.zeros(rows * cols)
+    for i in range(weights.size):
+        c = min(int((positions[i, 0] - ox) * inv), cols - 1)
+        r = min(int((positions[i, 1] - oy) * inv), rows - 1)
+        mass[r * cols + c] += weights[i]
+    n = 0
+    for k in range(mass.size):
+        if mass[k] > 0:
+            mass[n] = mass[k]
+            n += 1
+    return mass[:n]
+
+
+@inline
+def _cell(x: float, y: float, ox: float, oy: float, inv: float, rows: int, cols: int) -> int:
+    """``ObservationBuilder.cells`` of one point: flat raster index, clipped to the raster."""
+    c = min(max(int((x - ox) * inv), 0), cols - 1)
+    r = min(max(int((y - oy) * inv), 0), rows - 1)
+    return r * cols + c
+
+
+@kernel
+def observation_rasters(
+    particle_xy: np.ndarray,
+    weights: np.ndarray,
+    robot_xy: np.ndarray,
+    obstacles: np.ndarray,
+    ox: float,
+    oy: float,
+    inv: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``ObservationBuilder.build``'s rasters: ``(per_robot (m, 4, H, W), shared (3, H, W))``.
+
+    ``shared``: channel 0 the particle mass per cell over the largest, 1 ``obstacles`` (H, W),
+    2 every robot's cell. Robot i's raster is ``shared`` with its own cell in channel 3, and in
+    channel 2 only if another robot shares that cell. float32, as the reference's cast.
+    """
+    rows, cols = obstacles.shape
+    mass = np.zeros(rows * cols)
+    for i in range(weights.size):
+        mass[_cell(particle_xy[i, 0], particle_xy[i, 1], ox, oy, inv, rows, cols)] += weights[i]
+    top = -math.inf
+    for k in range(mass.size):
+        top = max(top, mass[k])
+    shared = np.zeros((3, rows, cols), np.float32)
+    for r in range(rows):
+        for c in range(cols):
+            k = r * cols + c
+            shared[0, r, c] = np.float32(mass[k] / top if top > 0 else mass[k])
+            shared[1, r, c] = obstacles[r, c]
+    m = robot_xy.shape[0]
+    cells = np.empty(m, np.int64)
+    counts = np.zeros(rows * cols, np.int64)
+    for i in range(m):
+        cells[i] = _cell(robot_xy[i, 0], robot_xy[i, 1], ox, oy, inv, rows, cols)
+        counts[cells[i]] += 1
+        shared[2, cells[i] // cols, cells[i] % cols] = 1.0
+    out = np.zeros((m, 4, rows, cols), np.float32)
+    for i in range(m):
+        out[i, :3] = shared
+        r, c = cells[i] // cols, cells[i] % cols
+        out[i, 2, r, c] = 1.0 if counts[cells[i]] > 1 else 0.0
+        out[i, 3, r, c] = 1.0
+    return out, shared
