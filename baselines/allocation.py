@@ -32,6 +32,8 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from acp_env.backend import allocation_kernels
+
 __all__ = [
     "Variant",
     "allocate",
@@ -200,6 +202,11 @@ def _divide(
     n = points.shape[0]
     if n == 0:
         return np.zeros(0, dtype=np.bool_)
+    tol = _ROUNDOFF_ULPS * float(np.finfo(np.float64).eps) * n * float(np.sum(masses))
+    kernels = allocation_kernels()
+    if kernels is not None:  # the same loop, compiled
+        result: BoolArray = kernels.divide(points, masses, w1 + tol, w2 + tol, p1, p2)
+        return result
     # Squared distances order like Euclidean distances (sqrt is monotone) and avoid a rounding.
     sq1 = np.sum((points - p1) ** 2, axis=1)
     sq2 = np.sum((points - p2) ** 2, axis=1)
@@ -212,7 +219,6 @@ def _divide(
     rank_1: list[int] = ranks_1.tolist()
     rank_2: list[int] = ranks_2.tolist()
     mass: list[float] = masses.tolist()
-    tol = _ROUNDOFF_ULPS * float(np.finfo(np.float64).eps) * n * float(np.sum(masses))
     limit_1 = w1 + tol
     limit_2 = w2 + tol
 
@@ -297,6 +303,10 @@ def _consistent_owners(
     points: FloatArray, masses: FloatArray, n_robots: int, p_ini: FloatArray, p_end: FloatArray
 ) -> IntArray:
     """:func:`consistent_owners` on validated inputs."""
+    kernels = allocation_kernels()
+    if kernels is not None:  # the same arithmetic, compiled
+        compiled: IntArray = kernels.consistent_owners(points, masses, n_robots, p_ini, p_end)
+        return compiled
     n = points.shape[0]
     owners = np.empty(n, dtype=np.int64)
     if n == 0:

@@ -1,0 +1,168 @@
+"""Compiled DWAA allocation kernels: the paper's ``divide`` loop and the consistent variant.
+
+Both reproduce :mod:`baselines.allocation` exactly: the same squared distances, the same stable
+orders (a permutation sorted stably by a key is unique), the same running sums in the same order.
+``divide``'s max-heaps hold distinct ranks, so the member they pop is the same whatever the heap's
+layout.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from acp_env._kernels import inline, kernel
+
+
+@inline
+def _push(heap: np.ndarray, size: int, value: int) -> int:
+    """Push ``value`` onto the min-heap ``heap[:size]``; returns the new size."""
+    i = size
+    heap[i] = value
+    while i > 0:
+        parent = (i - 1) // 2
+        if heap[parent] <= heap[i]:
+            break
+        heap[parent], heap[i] = heap[i], heap[parent]
+        i = parent
+    return size + 1
+
+
+@inline
+def _pop(heap: np.ndarray, size: int) -> int:
+    """Remove the smallest of ``heap[:size]`` (size > 0) into ``heap[size - 1]``."""
+    last = size - 1
+    heap[0], heap[last] = heap[last], heap[0]
+    i = 0
+    while True:
+        left = 2 * i + 1
+        if left >= last:
+            break
+        child = left
+        if left + 1 < last and heap[left + 1] < heap[left]:
+            child = left + 1
+        if heap[i] <= heap[child]:
+            break
+        heap[i], heap[child] = heap[child], heap[i]
+        i = child
+    return heap[last]
+
+
+@inline
+def _farthest_first(points: np.ndarray, px: float, py: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(sq, order)``: squared distances to ``(px, py)`` and the particles farthest first
+    (stable: ties to the lower index), as ``np.argsort(-sq, kind="stable")``."""
+    n = points.shape[0]
+    sq = np.empty(n)
+    for j in range(n):
+        dx = points[j, 0] - px
+        dy = points[j, 1] - py
+        sq[j] = dx * dx + dy * dy
+    return sq, np.argsort(-sq, kind="mergesort")
+
+
+@kernel
+def divide(
+    points: np.ndarray,
+    masses: np.ndarray,
+    limit_1: float,
+    limit_2: float,
+    p1: np.ndarray,
+    p2: np.ndarray,
+) -> np.ndarray:
+    """``baselines.allocation._divide`` (Algorithm 2 as printed) given the guarded limits
+    ``w1 + tol`` and ``w2 + tol``: the (N,) bool mask of B1."""
+    n = points.shape[0]
+    sq1, order_1 = _farthest_first(points, p1[0], p1[1])
+    sq2, order_2 = _farthest_first(points, p2[0], p2[1])
+    rank_1 = np.empty(n, np.int64)
+    rank_2 = np.empty(n, np.int64)
+    for r in range(n):
+        rank_1[order_1[r]] = r
+        rank_2[order_2[r]] = r
+    in_1 = np.zeros(n, np.bool_)
+    heap_1 = np.empty(n, np.int64)
+    heap_2 = np.empty(n, np.int64)
+    size_1 = 0
+    size_2 = 0
+    wc_1 = 0.0
+    wc_2 = 0.0
+    for j in range(n):
+        w_j = masses[j]
+        if sq1[j] <= sq2[j]:
+            in_1[j] = True
+            size_1 = _push(heap_1, size_1, rank_1[j])
+            wc_1 += w_j
+            if wc_1 > limit_1:
+                q = order_1[_pop(heap_1, size_1)]
+                size_1 -= 1
+                while not in_1[q]:
+                    q = order_1[_pop(heap_1, size_1)]
+                    size_1 -= 1
+                in_1[q] = False
+                size_2 = _push(heap_2, size_2, rank_2[q])
+                wc_1 -= masses[q]
+                wc_2 += masses[q]
+        else:
+            size_2 = _push(heap_2, size_2, rank_2[j])
+            wc_2 += w_j
+            if wc_2 > limit_2:
+                q = order_2[_pop(heap_2, size_2)]
+                size_2 -= 1
+                while in_1[q]:
+                    q = order_2[_pop(heap_2, size_2)]
+                    size_2 -= 1
+                in_1[q] = True
+                size_1 = _push(heap_1, size_1, rank_1[q])
+                wc_2 -= masses[q]
+                wc_1 += masses[q]
+    return in_1
+
+
+@kernel
+def consistent_owners(
+    points: np.ndarray, masses: np.ndarray, n_robots: int, p_ini: np.ndarray, p_end: np.ndarray
+) -> np.ndarray:
+    """``baselines.allocation._consistent_owners``: (N,) int64 owner of every particle.
+
+    The order is ``np.lexsort((across, along))`` as two stable sorts (by ``across``, then by
+    ``along``), the blocks the weighted midpoints' quantiles.
+    """
+    n = points.shape[0]
+    owners = np.empty(n, np.int64)
+    if n == 0:
+        return owners
+    dx = p_end[0] - p_ini[0]
+    dy = p_end[1] - p_ini[1]
+    along = np.empty(n)
+    across = np.empty(n)
+    for j in range(n):
+        ox = points[j, 0] - p_ini[0]
+        oy = points[j, 1] - p_ini[1]
+        along[j] = ox * dx + oy * dy
+        across[j] = oy * dx - ox * dy
+    by_across = np.argsort(across, kind="mergesort")
+    along_sorted = np.empty(n)
+    for r in range(n):
+        along_sorted[r] = along[by_across[r]]
+    order = by_across[np.argsort(along_sorted, kind="mergesort")]
+    after = np.empty(n)
+    acc = 0.0
+    for r in range(n):
+        acc += masses[order[r]]
+        after[r] = acc
+    total = after[n - 1]
+    balance = total > 0.0
+    if not balance:
+        total = float(n)
+    scale = n_robots / total
+    for r in range(n):
+        if balance:
+            w = masses[order[r]]
+            midpoint = (after[r] - w) + 0.5 * w
+        else:
+            midpoint = r + 0.5
+        block = math.floor(midpoint * scale)
+        owners[order[r]] = min(max(block, 0), n_robots - 1)
+    return owners
