@@ -205,7 +205,9 @@ def _divide(
     tol = _ROUNDOFF_ULPS * float(np.finfo(np.float64).eps) * n * float(np.sum(masses))
     kernels = allocation_kernels()
     if kernels is not None:  # the same loop, compiled
-        result: BoolArray = kernels.divide(points, masses, w1 + tol, w2 + tol, p1, p2)
+        keys = kernels.neg_sq_distances(points, p1, p2)
+        order_1, order_2 = np.argsort(keys[0]), np.argsort(keys[1])  # made stable by the kernel
+        result: BoolArray = kernels.divide(keys, order_1, order_2, masses, w1 + tol, w2 + tol)
         return result
     # Squared distances order like Euclidean distances (sqrt is monotone) and avoid a rounding.
     sq1 = np.sum((points - p1) ** 2, axis=1)
@@ -305,7 +307,8 @@ def _consistent_owners(
     """:func:`consistent_owners` on validated inputs."""
     kernels = allocation_kernels()
     if kernels is not None:  # the same arithmetic, compiled
-        compiled: IntArray = kernels.consistent_owners(points, masses, n_robots, p_ini, p_end)
+        keys = kernels.axis_keys(points, p_ini, p_end)
+        compiled: IntArray = kernels.consistent_owners(keys, np.argsort(keys[0]), masses, n_robots)
         return compiled
     n = points.shape[0]
     owners = np.empty(n, dtype=np.int64)

@@ -49,33 +49,56 @@ def _pop(heap: np.ndarray, size: int) -> int:
     return heap[last]
 
 
-@inline
-def _farthest_first(points: np.ndarray, px: float, py: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(sq, order)``: squared distances to ``(px, py)`` and the particles farthest first
-    (stable: ties to the lower index), as ``np.argsort(-sq, kind="stable")``."""
+@kernel
+def neg_sq_distances(points: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
+    """(2, N): minus the squared distances of the points to ``p1`` and to ``p2`` (sort keys)."""
     n = points.shape[0]
-    sq = np.empty(n)
+    keys = np.empty((2, n))
     for j in range(n):
-        dx = points[j, 0] - px
-        dy = points[j, 1] - py
-        sq[j] = dx * dx + dy * dy
-    return sq, np.argsort(-sq, kind="mergesort")
+        dx = points[j, 0] - p1[0]
+        dy = points[j, 1] - p1[1]
+        keys[0, j] = -(dx * dx + dy * dy)
+        dx = points[j, 0] - p2[0]
+        dy = points[j, 1] - p2[1]
+        keys[1, j] = -(dx * dx + dy * dy)
+    return keys
+
+
+@inline
+def _stabilise(order: np.ndarray, key: np.ndarray) -> None:
+    """Make an ``argsort`` of ``key`` stable in place: runs of equal keys in index order.
+
+    The result is the unique permutation ``np.argsort(key, kind="stable")`` returns.
+    """
+    n = order.size
+    a = 0
+    while a < n:
+        b = a + 1
+        while b < n and key[order[b]] == key[order[a]]:
+            b += 1
+        if b - a > 1:
+            order[a:b] = np.sort(order[a:b])
+        a = b
 
 
 @kernel
 def divide(
-    points: np.ndarray,
+    keys: np.ndarray,
+    order_1: np.ndarray,
+    order_2: np.ndarray,
     masses: np.ndarray,
     limit_1: float,
     limit_2: float,
-    p1: np.ndarray,
-    p2: np.ndarray,
 ) -> np.ndarray:
-    """``baselines.allocation._divide`` (Algorithm 2 as printed) given the guarded limits
-    ``w1 + tol`` and ``w2 + tol``: the (N,) bool mask of B1."""
-    n = points.shape[0]
-    sq1, order_1 = _farthest_first(points, p1[0], p1[1])
-    sq2, order_2 = _farthest_first(points, p2[0], p2[1])
+    """``baselines.allocation._divide`` (Algorithm 2 as printed): the (N,) bool mask of B1.
+
+    ``keys`` from :func:`neg_sq_distances`, ``order_k`` any ``argsort`` of ``keys[k]`` (made
+    stable here: farthest first, ties to the lower index), ``limit_k`` the guarded desired weights
+    ``w_k + tol``.
+    """
+    n = masses.size
+    _stabilise(order_1, keys[0])
+    _stabilise(order_2, keys[1])
     rank_1 = np.empty(n, np.int64)
     rank_2 = np.empty(n, np.int64)
     for r in range(n):
@@ -90,7 +113,7 @@ def divide(
     wc_2 = 0.0
     for j in range(n):
         w_j = masses[j]
-        if sq1[j] <= sq2[j]:
+        if keys[0, j] >= keys[1, j]:  # sq1 <= sq2: nearer p1 (a tie goes to B1)
             in_1[j] = True
             size_1 = _push(heap_1, size_1, rank_1[j])
             wc_1 += w_j
@@ -121,32 +144,47 @@ def divide(
 
 
 @kernel
-def consistent_owners(
-    points: np.ndarray, masses: np.ndarray, n_robots: int, p_ini: np.ndarray, p_end: np.ndarray
-) -> np.ndarray:
-    """``baselines.allocation._consistent_owners``: (N,) int64 owner of every particle.
-
-    The order is ``np.lexsort((across, along))`` as two stable sorts (by ``across``, then by
-    ``along``), the blocks the weighted midpoints' quantiles.
-    """
+def axis_keys(points: np.ndarray, p_ini: np.ndarray, p_end: np.ndarray) -> np.ndarray:
+    """(2, N): each particle's projection on ``p_ini -> p_end`` and its perpendicular coordinate
+    (unnormalised, as ``baselines.allocation._axis_order``)."""
     n = points.shape[0]
-    owners = np.empty(n, np.int64)
-    if n == 0:
-        return owners
     dx = p_end[0] - p_ini[0]
     dy = p_end[1] - p_ini[1]
-    along = np.empty(n)
-    across = np.empty(n)
+    keys = np.empty((2, n))
     for j in range(n):
         ox = points[j, 0] - p_ini[0]
         oy = points[j, 1] - p_ini[1]
-        along[j] = ox * dx + oy * dy
-        across[j] = oy * dx - ox * dy
-    by_across = np.argsort(across, kind="mergesort")
-    along_sorted = np.empty(n)
-    for r in range(n):
-        along_sorted[r] = along[by_across[r]]
-    order = by_across[np.argsort(along_sorted, kind="mergesort")]
+        keys[0, j] = ox * dx + oy * dy
+        keys[1, j] = oy * dx - ox * dy
+    return keys
+
+
+@kernel
+def consistent_owners(
+    keys: np.ndarray, order: np.ndarray, masses: np.ndarray, n_robots: int
+) -> np.ndarray:
+    """``baselines.allocation._consistent_owners``: (N,) int64 owner of every particle.
+
+    ``keys`` from :func:`axis_keys`, ``order`` any ``argsort`` of ``keys[0]``; runs of equal
+    projections are reordered by the perpendicular coordinate, then the index, which makes it
+    ``np.lexsort((across, along))``. Then the weighted midpoints' blocks, in the same arithmetic.
+    """
+    n = masses.size
+    owners = np.empty(n, np.int64)
+    if n == 0:
+        return owners
+    a = 0
+    while a < n:
+        b = a + 1
+        while b < n and keys[0, order[b]] == keys[0, order[a]]:
+            b += 1
+        if b - a > 1:
+            run = np.sort(order[a:b])
+            across = np.empty(b - a)
+            for r in range(b - a):
+                across[r] = keys[1, run[r]]
+            order[a:b] = run[np.argsort(across, kind="mergesort")]
+        a = b
     after = np.empty(n)
     acc = 0.0
     for r in range(n):
