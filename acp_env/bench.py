@@ -19,8 +19,18 @@ pf_step_dense_reference_us    µs      the same step computed densely (:func:`de
 pf_step_over_dense            ratio   median PF step / median dense step (target <= 0.25 at 2000)
 env_memory_bytes              B       one env instance, constructed and reset in a fresh process
                                       (``method`` = tracemalloc_peak | tracemalloc_retained)
+jit_seconds                   s       numba start-up in a fresh process: ``part`` = import (``import
+                                      acp_env``) | warmup (every kernel); ``cache`` = cold (empty
+                                      cache: compile) | warm (load from the cache)
+backend_speedup               ratio   numba backend over numpy backend for one figure measured
+                                      under both in the same run (``figure``; > 1 is faster)
 suite_error                   -       a suite that raised: ``params`` = {suite, error}
 ============================  ======  ============================================================
+
+Backends. The suites whose figures depend on the compute backend (``env``, ``particle_filter``
+and the planners' ``baselines``) run once per backend of ``backends`` (default numpy, then
+numba), each record with ``params["backend"]``; the others run once, on the active backend. All
+kernels are compiled (or loaded from the cache) before anything is timed.
 
 How it is measured: ``time.perf_counter`` around the measured calls only, a warm-up first, then
 several repeats, medians reported. Env actions are pre-drawn uniform random actions (a table
@@ -56,6 +66,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import acp_env
+from acp_env.backend import use_backend
 from acp_env.belief import ParticleFilter, systematic_resample
 from acp_env.evaluation import bench as eval_bench
 from acp_env.maps import FloorPlan
@@ -68,10 +79,12 @@ __all__ = [
     "dense_update",
     "discover_suites",
     "format_table",
+    "jit_times",
     "machine_info",
     "profile_env",
     "run_bench",
     "run_suites",
+    "speedups",
 ]
 
 ENTRY_POINT_GROUP = "acp_env.benchmarks"
@@ -88,9 +101,19 @@ MPE2_MAX_CYCLES = 25  # simple_spread's default episode length [steps]
 MEMORY_SCENARIOS = ("two_rooms", "hospital")
 # the issue's targets: name -> (params that select the record, comparison, bound)
 TARGETS: dict[str, tuple[dict[str, Any], str, float]] = {
-    "env_steps_per_s_over_mpe2": ({"n_particles": 1000}, ">=", 2.0),
-    "pf_step_over_dense": ({"n_particles": 2000}, "<=", 0.25),
+    "env_steps_per_s_over_mpe2": ({"n_particles": 1000, "backend": "numba"}, ">=", 3.0),
+    "pf_step_over_dense": ({"n_particles": 2000, "backend": "numba"}, "<=", 0.15),
+    "replan_ms": (
+        {"horizon": 20, "n_particles": 2000, "stat": "median", "backend": "numba"},
+        "<=",
+        3.0,
+    ),
+    "allocate_us": ({"n_particles": 5000, "n_robots": 4, "backend": "numba"}, "<=", 1000.0),
+    "episode_realtime_factor": ({"backend": "numba"}, ">=", 300.0),
+    "jit_seconds": ({"cache": "cold", "part": "warmup"}, "<=", 30.0),
 }
+# suites whose figures depend on the compute backend: run once per backend
+BACKEND_SUITES = ("env", "particle_filter", "baselines")
 
 
 def record(name: str, value: float, unit: str, **params: Any) -> Record:
@@ -394,13 +417,14 @@ def bench_pf(quick: bool) -> list[Record]:
             positions, log_w = initial.copy(), uniform.copy()
             rng = np.random.default_rng(r)  # the same noise: both filters do the same work
             gc.collect()
-            for k in steps:
-                t0 = time.perf_counter()
-                positions, log_w = dense_pf_step(
-                    positions, log_w, robots[k], readings, floorplan, sensor, sigma, rng
-                )
-                if r:
-                    times["dense"].append(time.perf_counter() - t0)
+            with use_backend("numpy"):  # the reference is numpy whatever the filter runs on
+                for k in steps:
+                    t0 = time.perf_counter()
+                    positions, log_w = dense_pf_step(
+                        positions, log_w, robots[k], readings, floorplan, sensor, sigma, rng
+                    )
+                    if r:
+                        times["dense"].append(time.perf_counter() - t0)
         medians = {}
         for key, name in (("pf", "pf_step_us"), ("dense", "pf_step_dense_reference_us")):
             us = np.array(times[key]) * 1e6
@@ -491,6 +515,69 @@ def bench_memory(quick: bool) -> list[Record]:
     return out
 
 
+# ---------------------------------------------------------------------- JIT start-up
+
+
+# run by a fresh interpreter: the seconds of ``import acp_env`` (and numba, at the backend's first
+# use) and of compiling or loading every kernel, as JSON
+_JIT_CHILD = """
+import json, time
+t0 = time.perf_counter()
+import acp_env
+from acp_env import backend
+backend.numba_available()
+imported = time.perf_counter() - t0
+print(json.dumps({"import_s": imported, "warmup_s": backend.warmup()["seconds"]}))
+"""
+
+
+def _run_jit_child(cache_dir: str | None) -> dict[str, float]:
+    """Run ``_JIT_CHILD`` in a fresh interpreter, with ``NUMBA_CACHE_DIR=cache_dir`` if given
+    (else the same cache as this process)."""
+    env = {**os.environ, "ACP_BACKEND": "numba"}
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    proc = subprocess.run(
+        [sys.executable, "-c", _JIT_CHILD],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        check=False,
+        env=env,
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"JIT child process failed: {proc.stderr.strip()[-500:]}")
+    times: dict[str, float] = json.loads(proc.stdout.strip().splitlines()[-1])
+    return times
+
+
+def jit_times(cold: bool) -> dict[str, dict[str, float]]:
+    """Start-up of the numba backend in fresh processes: ``{"cold": ..., "warm": ...}``, each
+    ``{"import_s", "warmup_s"}``. ``cold`` uses an empty cache dir (everything compiles), then
+    the same dir again (everything loads); without ``cold`` only a start from this process's
+    cache (call :func:`acp_env.backend.warmup` first to fill it)."""
+    import tempfile
+
+    if not cold:
+        return {"warm": _run_jit_child(None)}
+    with tempfile.TemporaryDirectory(prefix="acp-jit-") as cache:
+        first = _run_jit_child(cache)
+        return {"cold": first, "warm": _run_jit_child(cache)}
+
+
+def bench_jit(quick: bool) -> list[Record]:
+    """``jit_seconds``: cold (full run only) and warm start-up of the numba backend."""
+    from acp_env.backend import numba_available
+
+    if not numba_available():
+        return []
+    out = []
+    for cache, times in jit_times(cold=not quick).items():
+        for part in ("import", "warmup"):
+            out.append(record("jit_seconds", times[f"{part}_s"], "s", part=part, cache=cache))
+    return out
+
+
 # ---------------------------------------------------------------------- profile
 
 
@@ -524,6 +611,7 @@ def profile_env(n_steps: int = 1000, n_particles: int = 1000, top: int = 12) -> 
 # ---------------------------------------------------------------------- suites and output
 
 BUILTIN_SUITES: dict[str, Suite] = {
+    "jit": bench_jit,
     "env": bench_env,
     "particle_filter": bench_pf,
     "memory": bench_memory,
@@ -617,21 +705,73 @@ def format_table(records: Sequence[Record]) -> str:
     return "\n".join(lines)
 
 
-def run_bench(quick: bool = False, out: Path | None = None) -> list[Record]:
+def _tagged(records: list[Record], backend: str) -> list[Record]:
+    for rec in records:
+        rec["params"].setdefault("backend", backend)
+    return records
+
+
+_FASTER_IS_SMALLER = {"us", "ms", "s"}
+_FASTER_IS_LARGER = {"1/s", "x"}
+
+
+def speedups(records: Sequence[Record]) -> list[Record]:
+    """``backend_speedup`` for every figure measured under both backends (numba over numpy)."""
+    by_key: dict[tuple[str, str], dict[str, float]] = {}
+    for rec in records:
+        backend = rec["params"].get("backend")
+        if rec["unit"] not in _FASTER_IS_SMALLER | _FASTER_IS_LARGER or backend is None:
+            continue
+        rest = {k: v for k, v in rec["params"].items() if k != "backend"}
+        key = (rec["name"], json.dumps(rest, sort_keys=True))
+        by_key.setdefault(key, {})[backend] = rec["value"]
+    out = []
+    for (name, params), values in by_key.items():
+        if {"numpy", "numba"} <= values.keys():
+            unit = next(r["unit"] for r in records if r["name"] == name)
+            ratio = (
+                values["numpy"] / values["numba"]
+                if unit in _FASTER_IS_SMALLER
+                else values["numba"] / values["numpy"]
+            )
+            out.append(record("backend_speedup", ratio, "ratio", figure=name, **json.loads(params)))
+    return out
+
+
+def run_bench(
+    quick: bool = False, out: Path | None = None, backends: Sequence[str] = ("numpy", "numba")
+) -> list[Record]:
     """Run the built-in suites, then every ``acp_env.benchmarks`` suite; print and return them.
 
     ``quick`` runs tiny budgets (a smoke run of a few seconds); ``out`` also writes the records
-    as a JSON list.
+    as a JSON list. The backend-dependent suites (:data:`BACKEND_SUITES`) run once per backend
+    in ``backends`` (numba is skipped, with a warning, if it is not available); every kernel is
+    compiled before anything is timed.
     """
+    from acp_env.backend import get_backend, numba_available, use_backend, warmup
+
     info = machine_info()
     print(
         f"acp bench{' --quick' if quick else ''}: "
         + ", ".join(f"{k} {v}" for k, v in info.items()),
         flush=True,
     )
+    usable = [b for b in backends if b != "numba" or numba_available()]
+    if numba_available():
+        print(f"  warm-up (compile or load every kernel): {warmup()['seconds']:.1f} s", flush=True)
     records = [record("machine", 0.0, "-", **info)]
-    records += run_suites(BUILTIN_SUITES, quick)
-    records += run_suites(discover_suites(), quick)
+    suites = {**BUILTIN_SUITES, **discover_suites()}
+    for name, suite in suites.items():
+        if name in BACKEND_SUITES:
+            for backend in usable:
+                with use_backend(backend):
+                    print(f"  [{backend}]", end="", flush=True)
+                    records += _tagged(run_suites({name: suite}, quick), backend)
+        elif name == "jit":
+            records += run_suites({name: suite}, quick)
+        else:
+            records += _tagged(run_suites({name: suite}, quick), get_backend())
+    records += speedups(records)
     print(format_table(records), flush=True)
     if out is not None:
         path = Path(out)

@@ -1,4 +1,4 @@
-"""The ``acp`` command line: demo, render, bench, eval, plot, and commands of other packages.
+"""The ``acp`` command line: demo, render, bench, warmup, eval, plot, and plug-in commands.
 
 Other packages add subcommands through the entry-point group ``acp_env.commands`` (a callable
 that receives argparse's subparsers and registers its parser with ``set_defaults(func=...)``,
@@ -134,9 +134,44 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    from acp_env.backend import BACKENDS
     from acp_env.bench import run_bench
 
-    run_bench(quick=args.quick, out=Path(args.out) if args.out else None)
+    backends = [b.strip() for b in args.backends.split(",") if b.strip()]
+    bad = [b for b in backends if b not in BACKENDS]
+    if bad or not backends:
+        print(
+            f"acp bench: --backends {args.backends!r}: expected a comma-separated list of "
+            f"{', '.join(BACKENDS)}",
+            file=sys.stderr,
+        )
+        return 2
+    run_bench(quick=args.quick, out=Path(args.out) if args.out else None, backends=backends)
+    return 0
+
+
+def cmd_warmup(args: argparse.Namespace) -> int:
+    from acp_env.backend import numba_available, warmup
+    from acp_env.bench import jit_times
+
+    if not numba_available():
+        print(
+            "acp warmup: numba is not available; the numpy backend needs no warm-up",
+            file=sys.stderr,
+        )
+        return 1
+    result = warmup()
+    print(f"compiled kernels cached in: {result['cache_dir']}")
+    for name, seconds in result["parts"].items():
+        print(f"  {name:<16} {seconds:7.2f} s")
+    print(f"warm-up: {result['seconds']:.2f} s")
+    if args.cold:
+        times = jit_times(cold=True)
+        print(
+            f"fresh processes, empty cache: import {times['cold']['import_s']:.2f} s + compile "
+            f"{times['cold']['warmup_s']:.2f} s; then from the cache: import "
+            f"{times['warm']['import_s']:.2f} s + load {times['warm']['warmup_s']:.2f} s"
+        )
     return 0
 
 
@@ -256,7 +291,25 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="measure env, particle filter and planner speed")
     p.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
     p.add_argument("--out", default=None, help="write the records as JSON to this file")
+    p.add_argument(
+        "--backends",
+        default="numpy,numba",
+        metavar="LIST",
+        help="compute backends measured side by side in the env, PF and planner suites "
+        "(default: %(default)s)",
+    )
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser(
+        "warmup",
+        help="compile every numba kernel into the cache (first use), report the times",
+    )
+    p.add_argument(
+        "--cold",
+        action="store_true",
+        help="also time a cold start (fresh process, empty cache) and a warm one (from the cache)",
+    )
+    p.set_defaults(func=cmd_warmup)
 
     p = sub.add_parser(
         "eval",

@@ -239,6 +239,16 @@ class FloorPlan:
         label[interior & (ids[1] < 0)] = ids[0][interior & (ids[1] < 0)]
         self._cell_label = label.reshape(-1).astype(np.intp)
         self._cell_label16 = label.reshape(-1)  # the same labels, cache-friendly for kernels
+        self._cell_blocks = self._block_labels(label)
+        # read-only before the first point test: the kernels see one array type
+        for table in (
+            self._cell_label,
+            self._cell_label16,
+            self._cell_blocks,
+            self._cell_ids,
+            self._free_bounds,
+        ):
+            table.flags.writeable = False
         centres = self.cell_centers().reshape(-1, 2)
         self.valid = self.is_valid(centres).reshape(rows, cols)
         self.accessible = self.is_accessible(centres).reshape(rows, cols)
@@ -260,14 +270,32 @@ class FloorPlan:
         )
         self.valid_area = float(sum(r.area for r in self.free_rects))
 
+    BLOCK = 8  # raster cells per side of a block of the kernels' two-level label lookup
+
+    @classmethod
+    def _block_labels(cls, label: NDArray[np.int16]) -> NDArray[np.int16]:
+        """(⌈R/8⌉, ⌈C/8⌉) int16: the label all cells of an 8 × 8 block share, -3 if they differ.
+
+        A table ~1/64 of the raster that stays in cache: the compiled point test reads the full
+        raster only for the points in mixed blocks (near walls and doors).
+        """
+        b = cls.BLOCK
+        rows, cols = label.shape
+        padded = np.pad(label, ((0, -rows % b), (0, -cols % b)), mode="edge")
+        tiles = padded.reshape(padded.shape[0] // b, b, padded.shape[1] // b, b)
+        first = tiles[:, 0, :, 0]
+        uniform = (tiles == first[:, None, :, None]).all(axis=(1, 3))
+        return np.where(uniform, first, -3).astype(np.int16)
+
     # ------------------------------------------------------------------ queries
 
     def kernel_geometry(self) -> tuple[Any, ...]:
         """The arrays and scalars of the point test, as the compiled kernels take them:
-        ``(label (R·C,) int16, ids (2, R·C) int16, bounds (K, 4) [m], ox, oy [m], 1/cell [1/m],
-        rows, cols)`` (see :mod:`acp_env._kernels.env`)."""
+        ``(blocks (⌈R/8⌉, ⌈C/8⌉) int16, label (R·C,) int16, ids (2, R·C) int16, bounds (K, 4)
+        [m], ox, oy [m], 1/cell [1/m], rows, cols)`` (see :mod:`acp_env._kernels.env`)."""
         if self._geometry is None:
             self._geometry = (
+                self._cell_blocks,
                 self._cell_label16,
                 self._cell_ids,
                 self._free_bounds,

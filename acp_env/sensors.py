@@ -29,6 +29,7 @@ FloatArray = NDArray[np.float64]
 # geometry of a one-cell all-wall plan, for kernels called without a floor plan (never read)
 _NO_GEOMETRY: tuple[Any, ...] = (
     1.0,
+    np.full((1, 1), -1, np.int16),
     np.full(1, -1, np.int16),
     np.full((2, 1), -1, np.int16),
     np.zeros((1, 4)),
@@ -175,7 +176,9 @@ class RFIDSensor:
         where a reading is impossible (a positive reading out of range with ``fp = 0``).
         """
         if env_kernels() is not None:
-            return self.log_posterior(np.zeros(len(points)), points, robot_xy, readings)
+            prior = np.zeros(len(points))
+            prior.flags.writeable = False  # as the filter's log-weights: one compiled version
+            return self.log_posterior(prior, points, robot_xy, readings)
         n = len(points)
         r2 = self.max_range**2
         dx = points[None, :, 0] - robot_xy[:, 0, None]

@@ -62,8 +62,14 @@ def kernel(fn: F) -> F:
     return cast(F, numba.njit(cache=False)(fn))
 
 
+def helper(fn: F) -> F:
+    """A compiled helper of the kernels (compiled into each caller's cache entry)."""
+    return cast(F, numba.njit(fn))
+
+
 def inline(fn: F) -> F:
-    """A small compiled helper inlined into its callers (no per-call reference counting)."""
+    """A small scalar helper inlined into its callers' IR (numba still counts references of
+    array arguments at each call, so helpers that take arrays are called per batch)."""
     return cast(F, numba.njit(inline="always")(fn))
 
 

@@ -8,6 +8,8 @@ are ``log``/``exp``, which here are the C library's (numpy's SIMD versions may d
 bit); ``erfc`` is a port of scipy's (cephes) so that it matches ``scipy.special.erfc`` exactly.
 
 Floor-plan arrays (from :class:`acp_env.maps.FloorPlan`, see ``FloorPlan.kernel_geometry``):
+``blocks`` (⌈R/8⌉, ⌈C/8⌉) int16 the label shared by all cells of an 8 × 8 block, or -3 (a small
+table that stays in cache: most points are answered by it),
 ``label`` (R·C,) int16 cell label (k: inside free rectangle k; -1: wall; -2: test exactly),
 ``ids`` (2, R·C) int16 the free rectangles overlapping each cell, ``bounds`` (K, 4) float64
 ``[x0, x1, y0, y1]`` [m], ``origin`` (2,) [m], ``inv_cell`` [1/m], ``rows``, ``cols``.
@@ -19,7 +21,7 @@ import math
 
 import numpy as np
 
-from acp_env._kernels import inline, kernel
+from acp_env._kernels import helper, inline, kernel
 
 # ------------------------------------------------------------------------------ numerics
 
@@ -213,11 +215,14 @@ def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
 
 # ------------------------------------------------------------------------------ geometry
 
+_BLOCK_SHIFT = 3  # blocks of 8 x 8 raster cells (FloorPlan.BLOCK)
 
-@inline
-def _rect_of(
-    x: float,
-    y: float,
+
+@helper
+def _rects(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    blocks: np.ndarray,
     label: np.ndarray,
     ids: np.ndarray,
     bounds: np.ndarray,
@@ -226,28 +231,78 @@ def _rect_of(
     inv_cell: float,
     rows: int,
     cols: int,
-) -> int:
-    """``FloorPlan.free_rect_index`` of one point: a free rectangle holding it, or -1."""
-    u = int((x - ox) * inv_cell)
-    v = int((y - oy) * inv_cell)
-    u = min(max(u, 0), cols - 1)
-    v = min(max(v, 0), rows - 1)
-    f = v * cols + u
-    k = label[f]
-    if k != -2:
-        return k
-    k0 = ids[0, f]
-    if k0 >= 0 and bounds[k0, 0] <= x <= bounds[k0, 1] and bounds[k0, 2] <= y <= bounds[k0, 3]:
-        return k0
-    k1 = ids[1, f]
-    if k1 >= 0 and bounds[k1, 0] <= x <= bounds[k1, 1] and bounds[k1, 2] <= y <= bounds[k1, 3]:
-        return k1
-    return -1
+) -> np.ndarray:
+    """(n,) int64 ``FloorPlan.free_rect_index`` of the points ``(xs, ys)`` (n,) each [m]: a free
+    rectangle holding the point (the raster cell's first layer wins), or -1 (in a wall).
+
+    A batch per call: a helper called per point would pay numba's reference counting of its
+    array arguments at every call (~10x the lookup itself).
+    """
+    out = np.empty(xs.size, np.int64)
+    for i in range(xs.size):
+        x, y = xs[i], ys[i]
+        u = min(max(int((x - ox) * inv_cell), 0), cols - 1)
+        v = min(max(int((y - oy) * inv_cell), 0), rows - 1)
+        f = v * cols + u
+        k = blocks[v >> _BLOCK_SHIFT, u >> _BLOCK_SHIFT]  # small, stays in cache
+        if k == -3:  # the block is not uniform: the cell's own label
+            k = label[f]
+        if k == -2:  # a rectangle edge cuts the cell: test the point exactly
+            k = -1
+            for layer in (1, 0):  # layer 0 wins
+                r = ids[layer, f]
+                if (
+                    r >= 0
+                    and bounds[r, 0] <= x <= bounds[r, 1]
+                    and bounds[r, 2] <= y <= bounds[r, 3]
+                ):
+                    k = r
+        out[i] = k
+    return out
+
+
+@helper
+def _segments_clear(
+    sx: np.ndarray,
+    sy: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    n_inner: int,
+    blocks: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> np.ndarray:
+    """(n,) True where every inner sample ``s + (j / n_inner)·d``, 0 < j < n_inner, of segment
+    ``s → s + d`` is in free space (``FloorPlan.inner_free``'s samples)."""
+    n = sx.size
+    k = max(n_inner - 1, 0)
+    xs = np.empty(n * k)
+    ys = np.empty(n * k)
+    for i in range(n):
+        for j in range(1, n_inner):
+            f = j / n_inner
+            xs[i * k + j - 1] = sx[i] + f * dx[i]
+            ys[i * k + j - 1] = sy[i] + f * dy[i]
+    hit = _rects(xs, ys, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols)
+    clear = np.ones(n, np.bool_)
+    for i in range(n):
+        for j in range(k):
+            if hit[i * k + j] < 0:
+                clear[i] = False
+                break
+    return clear
 
 
 @kernel
 def free_rect_index(
     points: np.ndarray,
+    blocks: np.ndarray,
     label: np.ndarray,
     ids: np.ndarray,
     bounds: np.ndarray,
@@ -258,36 +313,9 @@ def free_rect_index(
     cols: int,
 ) -> np.ndarray:
     """(N,) int64 ``FloorPlan.free_rect_index`` of points (N, 2)."""
-    out = np.empty(points.shape[0], np.int64)
-    for i in range(points.shape[0]):
-        out[i] = _rect_of(
-            points[i, 0], points[i, 1], label, ids, bounds, ox, oy, inv_cell, rows, cols
-        )
-    return out
-
-
-@inline
-def _inner_clear(
-    sx: float,
-    sy: float,
-    dx: float,
-    dy: float,
-    n_inner: int,
-    label: np.ndarray,
-    ids: np.ndarray,
-    bounds: np.ndarray,
-    ox: float,
-    oy: float,
-    inv_cell: float,
-    rows: int,
-    cols: int,
-) -> bool:
-    """True if every inner sample ``s + (j / n_inner)·d``, 0 < j < n_inner, is in free space."""
-    for j in range(1, n_inner):
-        f = j / n_inner
-        if _rect_of(sx + f * dx, sy + f * dy, label, ids, bounds, ox, oy, inv_cell, rows, cols) < 0:
-            return False
-    return True
+    xs = np.ascontiguousarray(points[:, 0])
+    ys = np.ascontiguousarray(points[:, 1])
+    return _rects(xs, ys, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols)
 
 
 # ------------------------------------------------------------------------------ particle filter
@@ -301,6 +329,7 @@ def pf_predict(
     sigma: float,
     wall2: float,
     step: float,
+    blocks: np.ndarray,
     label: np.ndarray,
     ids: np.ndarray,
     bounds: np.ndarray,
@@ -320,48 +349,45 @@ def pf_predict(
     n = positions.shape[0]
     px = np.empty(n)
     py = np.empty(n)
-    new_rect = np.empty(n, np.int64)
+    for i in range(n):
+        px[i] = normals[i, 0] * sigma + positions[i, 0]
+        py[i] = normals[i, 1] * sigma + positions[i, 1]
+    new_rect = _rects(px, py, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols)
+    # moves between rectangles that are long enough to cross a wall: test their inner samples
     candidate = np.zeros(n, np.bool_)
     longest2 = -1.0
+    n_candidates = 0
     for i in range(n):
-        x = normals[i, 0] * sigma + positions[i, 0]
-        y = normals[i, 1] * sigma + positions[i, 1]
-        px[i], py[i] = x, y
-        k = _rect_of(x, y, label, ids, bounds, ox, oy, inv_cell, rows, cols)
-        new_rect[i] = k
-        if k >= 0 and k != rects[i]:
-            dx = x - positions[i, 0]
-            dy = y - positions[i, 1]
+        if new_rect[i] >= 0 and new_rect[i] != rects[i]:
+            dx = px[i] - positions[i, 0]
+            dy = py[i] - positions[i, 1]
             length2 = dx * dx + dy * dy
             if length2 >= wall2:
                 candidate[i] = True
+                n_candidates += 1
                 longest2 = max(longest2, length2)
-    n_inner = math.ceil(math.sqrt(longest2) / step) if longest2 >= 0.0 else 0
+    clear = np.ones(n, np.bool_)
+    if n_candidates:
+        which = np.flatnonzero(candidate)
+        sx = np.empty(n_candidates)
+        sy = np.empty(n_candidates)
+        dx_ = np.empty(n_candidates)
+        dy_ = np.empty(n_candidates)
+        for c in range(n_candidates):
+            i = which[c]
+            sx[c], sy[c] = positions[i, 0], positions[i, 1]
+            dx_[c], dy_[c] = px[i] - sx[c], py[i] - sy[c]
+        n_inner = math.ceil(math.sqrt(longest2) / step)
+        ok = _segments_clear(
+            sx, sy, dx_, dy_, n_inner, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols
+        )
+        for c in range(n_candidates):
+            clear[which[c]] = ok[c]
     for i in range(n):
-        k = new_rect[i]
-        if k < 0:
-            continue
-        if candidate[i]:
-            sx, sy = positions[i, 0], positions[i, 1]
-            if not _inner_clear(
-                sx,
-                sy,
-                px[i] - sx,
-                py[i] - sy,
-                n_inner,
-                label,
-                ids,
-                bounds,
-                ox,
-                oy,
-                inv_cell,
-                rows,
-                cols,
-            ):
-                continue
-        positions[i, 0] = px[i]
-        positions[i, 1] = py[i]
-        rects[i] = k
+        if new_rect[i] >= 0 and clear[i]:
+            positions[i, 0] = px[i]
+            positions[i, 1] = py[i]
+            rects[i] = new_rect[i]
 
 
 @kernel
@@ -376,6 +402,7 @@ def likelihood_pairs(
     gain: float,
     occlusion: bool,
     wall2: float,
+    blocks: np.ndarray,
     label: np.ndarray,
     ids: np.ndarray,
     bounds: np.ndarray,
@@ -415,45 +442,50 @@ def likelihood_pairs(
                 n_pairs += 1
     visible = np.ones(n_pairs, np.bool_)
     if occlusion and n_pairs > 0:
-        robot_rect = np.empty(m, np.int64)
-        for i in range(m):
-            robot_rect[i] = _rect_of(
-                robot_xy[i, 0], robot_xy[i, 1], label, ids, bounds, ox, oy, inv_cell, rows, cols
-            )
+        robot_rect = _rects(
+            np.ascontiguousarray(robot_xy[:, 0]),
+            np.ascontiguousarray(robot_xy[:, 1]),
+            blocks,
+            label,
+            ids,
+            bounds,
+            ox,
+            oy,
+            inv_cell,
+            rows,
+            cols,
+        )
+        qx = np.empty(n_pairs)
+        qy = np.empty(n_pairs)
+        for q in range(n_pairs):
+            qx[q] = points[pair_point[q], 0]
+            qy[q] = points[pair_point[q], 1]
+        point_rect = _rects(qx, qy, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols)
         candidate = np.zeros(n_pairs, np.bool_)
         longest2 = -1.0
         for q in range(n_pairs):
-            i, j = pair_robot[q], pair_point[q]
-            a = robot_rect[i]
-            b = _rect_of(
-                points[j, 0], points[j, 1], label, ids, bounds, ox, oy, inv_cell, rows, cols
-            )
+            a, b = robot_rect[pair_robot[q]], point_rect[q]
             if a < 0 or b < 0:
                 visible[q] = False
             elif a != b and pair_d2[q] >= wall2:
                 candidate[q] = True
                 longest2 = max(longest2, pair_d2[q])
         if longest2 >= 0.0:
+            which = np.flatnonzero(candidate)
+            sx = np.empty(which.size)
+            sy = np.empty(which.size)
+            dx_ = np.empty(which.size)
+            dy_ = np.empty(which.size)
+            for c in range(which.size):
+                q = which[c]
+                sx[c], sy[c] = robot_xy[pair_robot[q], 0], robot_xy[pair_robot[q], 1]
+                dx_[c], dy_[c] = qx[q] - sx[c], qy[q] - sy[c]
             n_inner = math.ceil(math.sqrt(longest2) / 0.1)
-            for q in range(n_pairs):
-                if candidate[q]:
-                    i, j = pair_robot[q], pair_point[q]
-                    rx, ry = robot_xy[i, 0], robot_xy[i, 1]
-                    visible[q] = _inner_clear(
-                        rx,
-                        ry,
-                        points[j, 0] - rx,
-                        points[j, 1] - ry,
-                        n_inner,
-                        label,
-                        ids,
-                        bounds,
-                        ox,
-                        oy,
-                        inv_cell,
-                        rows,
-                        cols,
-                    )
+            ok = _segments_clear(
+                sx, sy, dx_, dy_, n_inner, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols
+            )
+            for c in range(which.size):
+                visible[which[c]] = ok[c]
     likelihood = np.empty(n_pairs)
     for q in range(n_pairs):
         p_det = 0.5 * erfc((math.sqrt(pair_d2[q]) - r50) * scale)
@@ -560,6 +592,7 @@ def pf_predict_pairs(
     gain: float,
     occlusion: bool,
     wall2: float,
+    blocks: np.ndarray,
     label: np.ndarray,
     ids: np.ndarray,
     bounds: np.ndarray,
@@ -577,6 +610,7 @@ def pf_predict_pairs(
         sigma,
         wall2,
         step,
+        blocks,
         label,
         ids,
         bounds,
@@ -597,6 +631,7 @@ def pf_predict_pairs(
         gain,
         occlusion,
         wall2,
+        blocks,
         label,
         ids,
         bounds,
@@ -665,6 +700,7 @@ def sample_readings(
     gain: float,
     occlusion: bool,
     wall2: float,
+    blocks: np.ndarray,
     label: np.ndarray,
     ids: np.ndarray,
     bounds: np.ndarray,
@@ -686,16 +722,40 @@ def sample_readings(
         d = math.hypot(tx - rx, ty - ry)
         p = 0.5 * math.erfc((d - r50) * scale) if d < max_range else 0.0
         if occlusion and p > 0:
-            a = _rect_of(rx, ry, label, ids, bounds, ox, oy, inv_cell, rows, cols)
-            b = _rect_of(tx, ty, label, ids, bounds, ox, oy, inv_cell, rows, cols)
-            seen = a >= 0 and b >= 0
+            ends = _rects(
+                np.array([rx, tx]),
+                np.array([ry, ty]),
+                blocks,
+                label,
+                ids,
+                bounds,
+                ox,
+                oy,
+                inv_cell,
+                rows,
+                cols,
+            )
+            seen = ends[0] >= 0 and ends[1] >= 0
             dx, dy = tx - rx, ty - ry
             length2 = dx * dx + dy * dy
-            if seen and a != b and length2 >= wall2:
+            if seen and ends[0] != ends[1] and length2 >= wall2:
                 n_inner = math.ceil(math.sqrt(length2) / 0.1)
-                seen = _inner_clear(
-                    rx, ry, dx, dy, n_inner, label, ids, bounds, ox, oy, inv_cell, rows, cols
-                )
+                seen = _segments_clear(
+                    np.array([rx]),
+                    np.array([ry]),
+                    np.array([dx]),
+                    np.array([dy]),
+                    n_inner,
+                    blocks,
+                    label,
+                    ids,
+                    bounds,
+                    ox,
+                    oy,
+                    inv_cell,
+                    rows,
+                    cols,
+                )[0]
             if not seen:
                 p = 0.0
         p_tag = gain * p

@@ -1,0 +1,95 @@
+"""Warm-up: run a tiny workload through every compiled kernel, with the argument types the
+env, the particle filter's public methods and the allocation pass them (numba compiles one
+machine-code version per set of argument types, on first call, or loads it from the cache).
+
+Used by ``acp warmup`` and by ``acp bench`` before it times anything.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["run_all"]
+
+
+def _chase(env: object) -> dict[str, np.ndarray]:
+    """Actions driving every robot towards the true target (positive readings)."""
+    target = env.target_position  # type: ignore[attr-defined]
+    out = {}
+    for i, agent in enumerate(env.agents):  # type: ignore[attr-defined]
+        d = target - env.robot_positions[i]  # type: ignore[attr-defined]
+        out[agent] = d / (float(np.hypot(*d)) + 1e-9)
+    return out
+
+
+def _env_steps() -> None:
+    """A few steps of the env with and without occlusion, and of a PF that collapses."""
+    import acp_env
+
+    for overrides in (
+        {},
+        {"sensor.occlusion": False, "sensor.max_range": 3.0, "sensor.r50": 2.0},
+        {"filter.resample": "ess"},
+    ):
+        env = acp_env.parallel_env("two_rooms", **overrides)
+        env.reset(seed=0)
+        for _ in range(5):
+            env.step(_chase(env))
+        env.state()
+
+
+def _pf_methods() -> None:
+    """The particle filter's separate methods and the sensor's public likelihood."""
+    import acp_env
+    from acp_env.belief import ParticleFilter
+
+    env = acp_env.parallel_env("two_rooms")
+    rng = np.random.default_rng(0)
+    pf = ParticleFilter(env.floorplan, 200, 0.15, rng)
+    robots = pf.positions[:2].copy()
+    pf.predict(rng)
+    pf.update(robots, np.array([True, False]), env.sensor, rng)
+    pf.resample(rng)
+    pf.update(robots + 100.0, np.array([True, False]), env.sensor, rng)  # a collapse
+    env.sensor.log_likelihood_many(robots, np.array([True, False]), pf.positions)
+    env.sensor.sample_many(robots, pf.positions[0], rng.random(2))
+    pf.accessible_mass()
+    pf.spatial_entropy()
+    env.floorplan.is_valid(pf.positions)
+
+
+def _allocation() -> None:
+    from baselines.allocation import allocate
+
+    rng = np.random.default_rng(0)
+    points = rng.uniform(0.0, 10.0, (300, 2))
+    weights = rng.random(300)
+    for variant in ("paper", "consistent"):
+        allocate(points, weights, 3, 1, (0.0, 0.0), (10.0, 0.0), variant)
+
+
+def _self_test() -> None:
+    from acp_env._kernels import self_test
+
+    self_test()
+
+
+PARTS: dict[str, Callable[[], None]] = {
+    "self_test": _self_test,
+    "env_step": _env_steps,
+    "particle_filter": _pf_methods,
+    "allocation": _allocation,
+}
+
+
+def run_all() -> dict[str, float]:
+    """Run every part (under the numba backend); returns seconds per part."""
+    seconds = {}
+    for name, part in PARTS.items():
+        t0 = time.perf_counter()
+        part()
+        seconds[name] = time.perf_counter() - t0
+    return seconds
