@@ -288,6 +288,40 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self.annotations = {}
 
     def _velocities(self, actions: Mapping[AgentID, Any]) -> NDArray[np.float64]:
+        v = self._all_actions(actions)
+        if v is None:
+            v = self._checked_actions(actions)
+        if not np.isfinite(v).all():
+            bad = [a for a in actions if not np.isfinite(v[self._index[a]]).all()]
+            raise ValueError(
+                f"action of {bad[0]} is not finite: "
+                f"{v[self._index[bad[0]]].tolist()}; expected two numbers in [-1, 1]"
+            )
+        np.clip(v, -1.0, 1.0, out=v)
+        speed = np.hypot(v[:, 0], v[:, 1])
+        v[speed > 1.0] /= speed[speed > 1.0, None]
+        return v * self.config.robots.max_speed
+
+    def _all_actions(self, actions: Mapping[AgentID, Any]) -> NDArray[np.float64] | None:
+        """The common case in one array call: every robot live and acting with a (2,) action.
+
+        None if anything is unusual; :meth:`_checked_actions` then finds and names the problem.
+        """
+        agents = self.agents
+        if (
+            len(agents) != self.n_robots
+            or not isinstance(actions, Mapping)
+            or len(actions) != self.n_robots
+        ):
+            return None
+        try:
+            v = np.array([actions[a] for a in agents], dtype=np.float64)
+        except (KeyError, TypeError, ValueError):
+            return None
+        return v if v.shape == (self.n_robots, 2) else None
+
+    def _checked_actions(self, actions: Mapping[AgentID, Any]) -> NDArray[np.float64]:
+        """(m, 2) actions, one by one, with a clear error for anything malformed."""
         if not isinstance(actions, Mapping):
             raise ValueError(
                 f"actions must be a dict agent -> action, got {type(actions).__name__}"
@@ -320,16 +354,7 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
                     f"of max_speed), got shape {a.shape}"
                 )
             v[self._index[agent]] = a
-        if not np.isfinite(v).all():
-            bad = [a for a in actions if not np.isfinite(v[self._index[a]]).all()]
-            raise ValueError(
-                f"action of {bad[0]} is not finite: "
-                f"{v[self._index[bad[0]]].tolist()}; expected two numbers in [-1, 1]"
-            )
-        np.clip(v, -1.0, 1.0, out=v)
-        speed = np.hypot(v[:, 0], v[:, 1])
-        v[speed > 1.0] /= speed[speed > 1.0, None]
-        return v * self.config.robots.max_speed
+        return v
 
     def _sense(self) -> None:
         # one draw per robot, in robot order: the same stream as a sensor.sample call per robot

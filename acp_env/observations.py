@@ -169,17 +169,24 @@ class ObservationBuilder:
         particle_positions: NDArray[np.float64],
         particle_weights: NDArray[np.float64],
     ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32]]:
-        """:meth:`build` with the rasters from one compiled kernel (the same values)."""
-        rasters, shared = kernels.observation_rasters(
+        """:meth:`build` in one compiled kernel (the same values; numpy's cos and sin)."""
+        rasters, shared, states = kernels.observations(
             particle_positions,
             particle_weights,
             np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(velocities, dtype=np.float64),
+            np.cos(headings),
+            np.sin(headings),
+            np.ascontiguousarray(readings, dtype=np.bool_),
+            float(time_frac),
+            self.center,
+            self.half_extent,
+            float(self.max_speed),
             self.obstacles,
             float(self.floorplan.origin[0]),
             float(self.floorplan.origin[1]),
             1.0 / self.cell,
         )
-        states = self.state_vectors(positions, velocities, headings, readings, time_frac)
         return [{"belief": rasters[i], "state": states[i]} for i in range(len(states))], shared
 
     def global_state(

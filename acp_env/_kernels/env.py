@@ -818,20 +818,29 @@ def _cell(x: float, y: float, ox: float, oy: float, inv: float, rows: int, cols:
 
 
 @kernel
-def observation_rasters(
+def observations(
     particle_xy: np.ndarray,
     weights: np.ndarray,
     robot_xy: np.ndarray,
+    velocities: np.ndarray,
+    cos_heading: np.ndarray,
+    sin_heading: np.ndarray,
+    readings: np.ndarray,
+    time_frac: float,
+    center: np.ndarray,
+    half_extent: np.ndarray,
+    max_speed: float,
     obstacles: np.ndarray,
     ox: float,
     oy: float,
     inv: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``ObservationBuilder.build``'s rasters: ``(per_robot (m, 4, H, W), shared (3, H, W))``.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``ObservationBuilder.build``: ``(rasters (m, 4, H, W), shared (3, H, W), states (m, 8))``.
 
     ``shared``: channel 0 the particle mass per cell over the largest, 1 ``obstacles`` (H, W),
     2 every robot's cell. Robot i's raster is ``shared`` with its own cell in channel 3, and in
-    channel 2 only if another robot shares that cell. float32, as the reference's cast.
+    channel 2 only if another robot shares that cell. ``states`` as ``state_vectors`` with the
+    heading's cosine and sine given (numpy's). float32, as the reference's casts.
     """
     rows, cols = obstacles.shape
     mass = np.zeros(rows * cols)
@@ -840,12 +849,15 @@ def observation_rasters(
     top = -math.inf
     for k in range(mass.size):
         top = max(top, mass[k])
-    shared = np.zeros((3, rows, cols), np.float32)
+    if top > 0:
+        for k in range(mass.size):
+            mass[k] /= top
+    shared = np.empty((3, rows, cols), np.float32)
     for r in range(rows):
         for c in range(cols):
-            k = r * cols + c
-            shared[0, r, c] = np.float32(mass[k] / top if top > 0 else mass[k])
+            shared[0, r, c] = np.float32(mass[r * cols + c])
             shared[1, r, c] = obstacles[r, c]
+            shared[2, r, c] = 0.0
     m = robot_xy.shape[0]
     cells = np.empty(m, np.int64)
     counts = np.zeros(rows * cols, np.int64)
@@ -853,10 +865,25 @@ def observation_rasters(
         cells[i] = _cell(robot_xy[i, 0], robot_xy[i, 1], ox, oy, inv, rows, cols)
         counts[cells[i]] += 1
         shared[2, cells[i] // cols, cells[i] % cols] = 1.0
-    out = np.zeros((m, 4, rows, cols), np.float32)
+    rasters = np.empty((m, 4, rows, cols), np.float32)
     for i in range(m):
-        out[i, :3] = shared
+        rasters[i, :3] = shared
+        rasters[i, 3] = 0.0
         r, c = cells[i] // cols, cells[i] % cols
-        out[i, 2, r, c] = 1.0 if counts[cells[i]] > 1 else 0.0
-        out[i, 3, r, c] = 1.0
-    return out, shared
+        rasters[i, 2, r, c] = 1.0 if counts[cells[i]] > 1 else 0.0
+        rasters[i, 3, r, c] = 1.0
+    states = np.empty((m, 8), np.float32)
+    for i in range(m):
+        row = (
+            (robot_xy[i, 0] - center[0]) / half_extent[0],
+            (robot_xy[i, 1] - center[1]) / half_extent[1],
+            cos_heading[i],
+            sin_heading[i],
+            velocities[i, 0] / max_speed,
+            velocities[i, 1] / max_speed,
+            1.0 if readings[i] else 0.0,
+            time_frac,
+        )
+        for k in range(8):
+            states[i, k] = np.float32(min(max(row[k], -1.0), 1.0))
+    return rasters, shared, states
