@@ -160,7 +160,13 @@ class ParticleFilter:
 
     def _store_uniform(self) -> None:
         n = self.n_particles
-        self._store(np.full(n, -math.log(n)), np.full(n, 1.0 / n))
+        uniform = getattr(self, "_uniform", None)
+        if uniform is None or len(uniform[0]) != n:
+            # read-only, so one pair of arrays serves every resampling at this N
+            self._uniform = (np.full(n, -math.log(n)), np.full(n, 1.0 / n))
+            self._store(*self._uniform)
+            return
+        self._log_weights, self._weights = self._uniform
 
     # ---------------------------------------------------------------- the filter
 
@@ -319,8 +325,11 @@ class ParticleFilter:
             fp.wall_thickness**2,
             *fp.kernel_geometry(),
         )
-        with np.errstate(divide="ignore"):
+        if likelihood.all():  # the common case, without errstate's cost
             values = np.log(likelihood)
+        else:  # an impossible reading somewhere (fp = 0 or fn = 0): log 0 = -inf
+            with np.errstate(divide="ignore"):
+                values = np.log(likelihood)
         self.last_collapse = None
         finite, shifted = kernels.pf_posterior(
             self._log_weights, robot, point, values, z, sensor.fp, sensor._log_rest

@@ -10,6 +10,7 @@ caller, from the episode's generator, and passed in as arrays).
 
 from __future__ import annotations
 
+import os
 import tempfile
 import warnings
 from collections.abc import Callable
@@ -31,6 +32,8 @@ class _Cache:
 def _use_temporary_cache_dir() -> None:
     """No cache locator works (read-only install, no writable ~/.cache): cache in a temp dir."""
     _Cache.temporary = tempfile.mkdtemp(prefix="acp-numba-cache-")
+    # numba re-reads its config from the environment when that changes: set both
+    os.environ["NUMBA_CACHE_DIR"] = _Cache.temporary
     numba.config.CACHE_DIR = _Cache.temporary  # type: ignore[attr-defined]
     warnings.warn(
         "acp: no writable numba cache dir (package dir, NUMBA_CACHE_DIR, ~/.cache); compiled "

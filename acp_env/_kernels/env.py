@@ -109,7 +109,7 @@ def _p1evl(x: float, c: np.ndarray) -> float:
 
 
 @inline
-def erfc(a: float) -> float:
+def _erfc(a: float) -> float:
     """``scipy.special.erfc`` (cephes), bit for bit."""
     if math.isnan(a):
         return a
@@ -141,7 +141,7 @@ def erfc_many(a: np.ndarray) -> np.ndarray:
     """(n,) ``erfc`` of (n,) float64 (for the tests)."""
     out = np.empty(a.size)
     for i in range(a.size):
-        out[i] = erfc(a[i])
+        out[i] = _erfc(a[i])
     return out
 
 
@@ -488,7 +488,7 @@ def likelihood_pairs(
                 visible[which[c]] = ok[c]
     likelihood = np.empty(n_pairs)
     for q in range(n_pairs):
-        p_det = 0.5 * erfc((math.sqrt(pair_d2[q]) - r50) * scale)
+        p_det = 0.5 * _erfc((math.sqrt(pair_d2[q]) - r50) * scale)
         if not visible[q]:
             p_det = p_det * 0.0
         p_true = fp + gain * p_det

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import acp_env
+from acp_env.backend import numba_available
 from acp_env.belief import ParticleFilter
 from acp_env.bench import (
     dense_pf_step,
@@ -20,6 +21,7 @@ from acp_env.bench import (
     record,
     run_bench,
     run_suites,
+    speedups,
 )
 from acp_env.config import SensorConfig
 from acp_env.maps import FloorPlan
@@ -75,16 +77,34 @@ def test_quick_run_writes_the_records_it_returns(quick_run: tuple[list[dict], Pa
 def test_quick_run_has_every_expected_params(quick_run: tuple[list[dict], Path]) -> None:
     records, _ = quick_run
     keys = {(r["name"], json.dumps(r["params"], sort_keys=True)) for r in records}
-    for n in (1000, 2000):
-        params = {"scenario": "two_rooms", "n_particles": n, "n_robots": 4}
-        assert ("env_steps_per_s", json.dumps(params, sort_keys=True)) in keys
-    for n in (1000, 2000, 5000):
-        for name in ("pf_step_us", "pf_step_dense_reference_us"):
-            for stat in ("median", "p95"):
-                params = {"n_particles": n, "n_robots": 4, "stat": stat}
-                assert (name, json.dumps(params, sort_keys=True)) in keys
-        params = {"n_particles": n, "n_robots": 4}
-        assert ("pf_step_over_dense", json.dumps(params, sort_keys=True)) in keys
+    backends = ["numpy", "numba"] if numba_available() else ["numpy"]
+    for backend in backends:
+        for n in (1000, 2000):
+            params = {"scenario": "two_rooms", "n_particles": n, "n_robots": 4}
+            assert (
+                "env_steps_per_s",
+                json.dumps({**params, "backend": backend}, sort_keys=True),
+            ) in keys
+        for n in (1000, 2000, 5000):
+            for name in ("pf_step_us", "pf_step_dense_reference_us"):
+                for stat in ("median", "p95"):
+                    params = {"n_particles": n, "n_robots": 4, "stat": stat, "backend": backend}
+                    assert (name, json.dumps(params, sort_keys=True)) in keys
+            params = {"n_particles": n, "n_robots": 4, "backend": backend}
+            assert ("pf_step_over_dense", json.dumps(params, sort_keys=True)) in keys
+    if numba_available():  # side by side: a speed-up for every timed figure of both backends
+        speedups = {
+            (r["params"]["figure"], r["params"].get("n_particles"))
+            for r in records
+            if r["name"] == "backend_speedup"
+        }
+        assert {("env_steps_per_s", 1000), ("pf_step_us", 2000), ("allocate_us", 5000)} <= speedups
+        jit = {
+            (r["params"]["part"], r["params"]["cache"])
+            for r in records
+            if r["name"] == "jit_seconds"
+        }
+        assert jit == {("import", "warm"), ("warmup", "warm")}
     scenarios = {r["params"]["scenario"] for r in records if r["name"] == "env_memory_bytes"}
     assert scenarios == {"two_rooms", "hospital"}
 
@@ -171,6 +191,20 @@ def test_failing_suites_become_error_records() -> None:
     assert type(out[3]["params"]["horizon"]) is int
 
 
+def test_speedups_pair_the_backends() -> None:
+    records = [
+        record("pf_step_us", 300.0, "us", n_particles=1000, backend="numpy"),
+        record("pf_step_us", 100.0, "us", n_particles=1000, backend="numba"),
+        record("env_steps_per_s", 1000.0, "1/s", n_particles=1000, backend="numpy"),
+        record("env_steps_per_s", 4000.0, "1/s", n_particles=1000, backend="numba"),
+        record("pf_step_us", 50.0, "us", n_particles=2000, backend="numba"),  # no partner
+        record("pf_step_over_dense", 0.2, "ratio", n_particles=1000, backend="numba"),
+    ]
+    out = {(r["params"]["figure"], r["value"]) for r in speedups(records)}
+    assert out == {("pf_step_us", 3.0), ("env_steps_per_s", 4.0)}
+    assert all(r["unit"] == "ratio" and "backend" not in r["params"] for r in speedups(records))
+
+
 def test_discovered_suites_are_callables() -> None:
     suites = discover_suites()
     assert list(suites) == sorted(suites)
@@ -180,7 +214,15 @@ def test_discovered_suites_are_callables() -> None:
 def test_cli_bench_quick(tmp_path: Path) -> None:
     out = tmp_path / "cli.json"
     proc = subprocess.run(
-        [sys.executable, "-m", "acp_env.cli", "bench", "--quick", "--out", str(out)],
+        [
+            sys.executable,
+            "-m",
+            "acp_env.cli",
+            "bench",
+            "--quick",
+            "--backends=numpy",
+            f"--out={out}",
+        ],
         capture_output=True,
         text=True,
         timeout=300,

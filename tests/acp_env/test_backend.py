@@ -1,0 +1,178 @@
+"""The backend switch: ACP_BACKEND, run-time selection, the fallback to numpy with one warning,
+and compiled kernels without a writable cache dir (a read-only install)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import acp_env
+from acp_env import backend
+from acp_env.backend import BackendWarning, get_backend, numba_available, set_backend, use_backend
+
+REPO = Path(__file__).resolve().parents[2]
+needs_numba = pytest.mark.skipif(not numba_available(), reason="numba is not available")
+
+
+def _python(code: str, cwd: Path | None = None, **env: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+        env={**os.environ, **env},
+        cwd=cwd,
+    )
+
+
+def test_use_backend_switches_and_restores() -> None:
+    before = get_backend()
+    with use_backend("numpy") as active:
+        assert active == "numpy" == get_backend()
+        assert backend.env_kernels() is None
+    assert get_backend() == before
+
+
+def test_unknown_backend_names_the_choices() -> None:
+    with pytest.raises(ValueError, match=r"backend must be one of \['numpy', 'numba'\], got 'c'"):
+        set_backend("c")
+
+
+def test_acp_backend_environment_variable() -> None:
+    code = "from acp_env.backend import get_backend; print(get_backend())"
+    assert _python(code, ACP_BACKEND="numpy").stdout.strip() == "numpy"
+    bad = _python(code, ACP_BACKEND="fortran")
+    assert bad.returncode != 0
+    assert "ACP_BACKEND must be one of ['numpy', 'numba'], got 'fortran'" in bad.stderr
+
+
+def test_failed_self_test_falls_back_with_one_warning(monkeypatch: pytest.MonkeyPatch) -> None:
+    import acp_env._kernels as kernels
+
+    def broken() -> None:
+        raise RuntimeError("LLVM is on strike")
+
+    monkeypatch.setattr(kernels, "self_test", broken)
+    monkeypatch.setattr(backend._state, "numba_ok", None)
+    monkeypatch.setattr(backend._state, "warned", False)
+    monkeypatch.setattr(backend._state, "name", None)
+    monkeypatch.setenv("ACP_BACKEND", "numba")
+    with pytest.warns(BackendWarning, match="LLVM is on strike") as caught:
+        assert get_backend() == "numpy"
+    assert len(caught) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no second warning
+        assert set_backend("numba") == "numpy"
+    assert backend.env_kernels() is None
+
+
+def test_missing_numba_runs_on_numpy_with_one_warning() -> None:
+    code = (
+        "import sys; sys.modules['numba'] = None\n"  # import numba raises ImportError
+        "import acp_env\n"
+        "env = acp_env.parallel_env('two_rooms'); env.reset(seed=0)\n"
+        "env.step({a: [0.5, 0.0] for a in env.agents})\n"
+        "from acp_env.backend import get_backend; print(get_backend())\n"
+    )
+    proc = _python(code, ACP_BACKEND="numba", PYTHONWARNINGS="default")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "numpy"
+    assert proc.stderr.count("BackendWarning") == 1
+    assert "the numba backend is not available" in proc.stderr
+
+
+@needs_numba
+def test_read_only_install_compiles_into_a_temporary_cache(tmp_path: Path) -> None:
+    """No writable cache dir (package dir, NUMBA_CACHE_DIR, ~/.cache): a temp dir is used."""
+    site = tmp_path / "site"
+    for package in ("acp_env", "baselines"):
+        shutil.copytree(
+            REPO / package, site / package, ignore=shutil.ignore_patterns("__pycache__")
+        )
+    (site / "acp_env" / "_kernels" / "__pycache__").write_text("not a directory")  # no in-tree
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")  # nothing can be created below a file (even by root)
+    code = (
+        "import numpy as np, acp_env, acp_env.backend as b\n"
+        f"assert acp_env.__file__.startswith({str(site)!r}), acp_env.__file__\n"
+        "assert b.numba_available(), b._state.numba_error\n"
+        "from acp_env._kernels import cache_dir, env\n"
+        "x = np.linspace(0, 1, 1000)\n"
+        "assert env.pairwise_sum(x, 0, x.size) == x.sum()\n"
+        "print(cache_dir())\n"
+    )
+    proc = _python(
+        code,
+        cwd=tmp_path,  # not the repository, whose acp_env would come first on sys.path
+        PYTHONPATH=str(site),
+        NUMBA_CACHE_DIR=str(blocker / "numba"),
+        HOME=str(blocker / "home"),
+        XDG_CACHE_HOME=str(blocker / "cache"),
+        PYTHONWARNINGS="default",
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "no writable numba cache dir" in proc.stderr
+    assert "acp-numba-cache-" in proc.stdout
+
+
+@needs_numba
+def test_acp_warmup_compiles_every_kernel() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "acp_env.cli", "warmup"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    for part in ("self_test", "env_step", "particle_filter", "allocation", "warm-up:"):
+        assert part in proc.stdout
+    from acp_env._kernels import allocation, env
+
+    with use_backend("numba"):
+        backend.warmup()
+    for module in (env, allocation):
+        kernels = [getattr(module, n) for n in dir(module) if hasattr(getattr(module, n), "stats")]
+        entry_points = [k for k in kernels if k.py_func.__name__[0] != "_"]
+        assert entry_points
+        missing = [
+            k.py_func.__name__
+            for k in entry_points
+            if not k.signatures and k.py_func.__name__ not in ("erfc_many", "systematic_resample")
+        ]
+        assert missing == [], f"warm-up does not compile {missing}"
+
+
+def test_acp_bench_rejects_unknown_backends() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "acp_env.cli", "bench", "--quick", "--backends", "numpy,cuda"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert proc.returncode == 2
+    assert "expected a comma-separated list of numpy, numba" in proc.stderr
+
+
+def test_env_results_do_not_depend_on_the_backend_chosen_at_creation() -> None:
+    """An env made under one backend and stepped under the other gives the same episode."""
+    runs = []
+    for first, then in (("numpy", "numba"), ("numba", "numpy")):
+        with use_backend(first):
+            env = acp_env.parallel_env("two_rooms")
+            env.reset(seed=3)
+        with use_backend(then if numba_available() else "numpy"):
+            for _ in range(20):
+                obs, *_ = env.step({a: [0.7, 0.1] for a in env.agents})
+        runs.append((env.belief.positions.copy(), obs["robot_0"]["belief"].copy()))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
