@@ -26,6 +26,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
+from acp_env.backend import env_kernels
 from acp_env.belief import ParticleFilter
 from acp_env.config import MapConfig, ScenarioConfig
 from acp_env.maps import FloorPlan
@@ -291,6 +292,11 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         v = self._all_actions(actions)
         if v is None:
             v = self._checked_actions(actions)
+        kernels = env_kernels()
+        if kernels is not None:
+            finite, scaled = kernels.velocities(v, float(self.config.robots.max_speed))
+            if finite:
+                return scaled
         if not np.isfinite(v).all():
             bad = [a for a in actions if not np.isfinite(v[self._index[a]]).all()]
             raise ValueError(

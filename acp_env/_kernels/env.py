@@ -887,3 +887,28 @@ def observations(
         for k in range(8):
             states[i, k] = np.float32(min(max(row[k], -1.0), 1.0))
     return rasters, shared, states
+
+
+# ------------------------------------------------------------------------------ actions
+
+
+@kernel
+def velocities(actions: np.ndarray, max_speed: float) -> tuple[bool, np.ndarray]:
+    """``ACPParallelEnv._velocities`` after parsing: ``(finite, v)`` with ``actions`` (m, 2)
+    clipped to [-1, 1], commands faster than 1 scaled to 1 (``math.hypot`` is numpy's), times
+    ``max_speed`` [m/s]. ``finite`` False (and ``v`` to be ignored) on NaN/inf."""
+    m = actions.shape[0]
+    v = np.empty((m, 2))
+    for i in range(m):
+        for k in range(2):
+            a = actions[i, k]
+            if not math.isfinite(a):
+                return False, v
+            v[i, k] = min(max(a, -1.0), 1.0)
+    for i in range(m):
+        speed = math.hypot(v[i, 0], v[i, 1])
+        for k in range(2):
+            if speed > 1.0:
+                v[i, k] /= speed
+            v[i, k] = v[i, k] * max_speed
+    return True, v

@@ -62,13 +62,18 @@ def _pf_methods() -> None:
 
 
 def _allocation() -> None:
-    from baselines.allocation import allocate
+    """The allocation kernels with the argument types ``baselines.allocation`` passes them
+    (called directly: ``acp_env`` does not import ``baselines``)."""
+    from acp_env._kernels import allocation
 
     rng = np.random.default_rng(0)
     points = rng.uniform(0.0, 10.0, (300, 2))
-    weights = rng.random(300)
-    for variant in ("paper", "consistent"):
-        allocate(points, weights, 3, 1, (0.0, 0.0), (10.0, 0.0), variant)
+    masses = rng.random(300)
+    p1, p2 = np.array([0.0, 0.0]), np.array([10.0, 0.0])
+    keys = allocation.neg_sq_distances(points, p1, p2)
+    allocation.divide(keys, np.argsort(keys[0]), np.argsort(keys[1]), masses, 100.0, 50.0)
+    keys = allocation.axis_keys(points, p1, p2)
+    allocation.consistent_owners(keys, np.argsort(keys[0]), masses, 3)
 
 
 def _self_test() -> None:

@@ -274,3 +274,35 @@ def test_collapse_recovery_matches() -> None:
     assert results[0][0] == results[1][0]
     np.testing.assert_array_equal(results[0][1], results[1][1])
     np.testing.assert_array_equal(results[0][2], results[1][2])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-5, 5, allow_nan=False), st.floats(-5, 5, allow_nan=False)),
+        min_size=4,
+        max_size=4,
+    )
+)
+def test_velocities_match(actions: list[tuple[float, float]]) -> None:
+    env = acp_env.parallel_env("two_rooms")
+    env.reset(seed=0)
+    joint = {a: np.array(actions[i]) for i, a in enumerate(env.agents)}
+    with use_backend("numpy"):
+        ref = env._velocities(joint)
+    with use_backend("numba"):
+        got = env._velocities(joint)
+    np.testing.assert_array_equal(got, ref)
+
+
+def test_non_finite_action_error_on_both_backends() -> None:
+    env = acp_env.parallel_env("two_rooms")
+    env.reset(seed=0)
+    joint = {a: np.array([0.1, 0.2]) for a in env.agents}
+    joint["robot_2"] = np.array([np.nan, 0.0])
+    for backend in ("numpy", "numba"):
+        with (
+            use_backend(backend),
+            pytest.raises(ValueError, match="action of robot_2 is not finite"),
+        ):
+            env.step(joint)
