@@ -284,12 +284,25 @@ class ParticleFilter:
     ) -> None:
         """One PF iteration: predict → update (all robots) → resample."""
         kernels = env_kernels()
-        if kernels is not None and sensor.floorplan in (None, self.floorplan):
+        if kernels is not None and self._fusable(sensor):
             self._step_compiled(kernels, robot_xy, readings, sensor, rng)
             return
         self.predict(rng)
         self.update(robot_xy, readings, sensor, rng)
         self.resample(rng)
+
+    def _fusable(self, sensor: RFIDSensor) -> bool:
+        """The fused step computes exactly predict → update → resample: not if a subclass
+        overrides one of them (or the sensor its likelihood), or the sensor has another map."""
+        cls = type(self)
+        return (
+            sensor.floorplan in (None, self.floorplan)
+            and cls.predict is ParticleFilter.predict
+            and cls.update is ParticleFilter.update
+            and cls.resample is ParticleFilter.resample
+            and cls._log_likelihood is ParticleFilter._log_likelihood
+            and type(sensor).log_likelihood_many is RFIDSensor.log_likelihood_many
+        )
 
     def _step_compiled(
         self,

@@ -306,3 +306,19 @@ def test_non_finite_action_error_on_both_backends() -> None:
             pytest.raises(ValueError, match="action of robot_2 is not finite"),
         ):
             env.step(joint)
+
+
+def test_fused_step_respects_overrides() -> None:
+    """A subclass that overrides update() gets its own update, not the fused kernels."""
+    calls = []
+
+    class Counting(ParticleFilter):
+        def update(self, *args: Any, **kwargs: Any) -> None:
+            calls.append(1)
+            super().update(*args, **kwargs)
+
+    env = acp_env.parallel_env("two_rooms")
+    with use_backend("numba"):
+        pf = Counting(env.floorplan, 100, 0.15, np.random.default_rng(0))
+        pf.step(pf.positions[:1], np.array([False]), env.sensor, np.random.default_rng(1))
+    assert calls == [1]
