@@ -460,10 +460,17 @@ def bench_pf(quick: bool) -> list[Record]:
 def _memory_child(scenarios: Sequence[str]) -> None:
     """Print, as JSON, tracemalloc figures of constructing and resetting one env per scenario.
 
-    Run in a fresh interpreter so that no floor plan is cached yet (envs share floor plans).
+    Run in a fresh interpreter so that no floor plan is cached yet (envs share floor plans);
+    numba and the kernels are loaded first (once per process, ~30 MB of Python objects).
     """
     import tracemalloc
 
+    from acp_env.backend import numba_available, warmup
+    from acp_env.env import _floorplan_from_json
+
+    if numba_available():  # numba and the compiled kernels are per process, not per env
+        warmup()
+        _floorplan_from_json.cache_clear()
     rows = []
     for name in scenarios:
         gc.collect()
