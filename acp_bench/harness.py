@@ -38,6 +38,7 @@ __all__ = [
     "record",
     "run_bench",
     "run_suites",
+    "speedups",
 ]
 
 ENTRY_POINT_GROUP = "acp_env.benchmarks"
@@ -47,9 +48,21 @@ Suite = Callable[[bool], list[Record]]
 
 # the open targets: name -> (params that select the record, comparison, bound)
 TARGETS: dict[str, tuple[dict[str, Any], str, float]] = {
-    "env_steps_per_s_over_mpe2": ({"n_particles": 1000}, ">=", 2.0),
-    "pf_step_over_dense": ({"n_particles": 2000}, "<=", 0.25),
+    "env_steps_per_s_over_mpe2": ({"n_particles": 1000, "backend": "numba"}, ">=", 3.0),
+    "pf_step_over_dense": ({"n_particles": 2000, "backend": "numba"}, "<=", 0.15),
+    "replan_ms": (
+        {"horizon": 20, "n_particles": 2000, "stat": "median", "backend": "numba"},
+        "<=",
+        3.0,
+    ),
+    "allocate_us": ({"n_particles": 5000, "n_robots": 4, "backend": "numba"}, "<=", 1000.0),
+    "episode_realtime_factor": ({"backend": "numba"}, ">=", 300.0),
+    "jit_seconds": ({"cache": "cold", "part": "warmup"}, "<=", 30.0),
 }
+# suites whose figures depend on the compute backend: run once per backend
+BACKEND_SUITES = ("env", "particle_filter", "baselines")
+# suites that measure the backends themselves: run once, untagged
+UNTAGGED_SUITES = ("jit",)
 
 
 def record(name: str, value: float, unit: str, **params: Any) -> Record:
@@ -212,20 +225,82 @@ def format_table(records: Sequence[Record]) -> str:
     return "\n".join(lines)
 
 
-def run_bench(quick: bool = False, out: Path | None = None) -> list[Record]:
+def _tagged(records: list[Record], backend: str) -> list[Record]:
+    for rec in records:
+        rec["params"].setdefault("backend", backend)
+    return records
+
+
+_FASTER_IS_SMALLER = {"us", "ms", "s"}
+_FASTER_IS_LARGER = {"1/s", "x"}
+
+
+def speedups(records: Sequence[Record]) -> list[Record]:
+    """``backend_speedup`` for every figure measured under both backends (numba over numpy;
+    > 1 is faster)."""
+    by_key: dict[tuple[str, str], dict[str, float]] = {}
+    for rec in records:
+        backend = rec["params"].get("backend")
+        if rec["unit"] not in _FASTER_IS_SMALLER | _FASTER_IS_LARGER or backend is None:
+            continue
+        rest = {k: v for k, v in rec["params"].items() if k != "backend"}
+        key = (rec["name"], json.dumps(rest, sort_keys=True))
+        by_key.setdefault(key, {})[backend] = rec["value"]
+    out = []
+    for (name, params), values in by_key.items():
+        if {"numpy", "numba"} <= values.keys():
+            unit = next(r["unit"] for r in records if r["name"] == name)
+            ratio = (
+                values["numpy"] / values["numba"]
+                if unit in _FASTER_IS_SMALLER
+                else values["numba"] / values["numpy"]
+            )
+            out.append(record("backend_speedup", ratio, "ratio", figure=name, **json.loads(params)))
+    return out
+
+
+def _run_all(suites: Mapping[str, Suite], quick: bool, backends: Sequence[str]) -> list[Record]:
+    """Each suite in order: the backend-dependent ones once per backend, tagged with it."""
+    from acp_env.backend import get_backend, use_backend
+
+    records: list[Record] = []
+    for name, suite in suites.items():
+        if name in BACKEND_SUITES:
+            for backend in backends:
+                with use_backend(backend):
+                    print(f"  [{backend}]", end="", flush=True)
+                    records += _tagged(run_suites({name: suite}, quick), backend)
+        elif name in UNTAGGED_SUITES:
+            records += run_suites({name: suite}, quick)
+        else:
+            records += _tagged(run_suites({name: suite}, quick), get_backend())
+    return records
+
+
+def run_bench(
+    quick: bool = False, out: Path | None = None, backends: Sequence[str] = ("numpy", "numba")
+) -> list[Record]:
     """Run every ``acp_env.benchmarks`` suite; print the table and return the records.
 
-    ``quick`` runs tiny budgets (a smoke run of a few seconds); ``out`` also writes the records
-    as a JSON list.
+    ``quick`` runs tiny budgets (a smoke run); ``out`` also writes the records as a JSON list.
+    The backend-dependent suites (:data:`BACKEND_SUITES`) run once per backend in ``backends``
+    (numba is skipped if it is not available), and ``backend_speedup`` records compare them;
+    every kernel is compiled before anything is timed.
     """
+    from acp_env.backend import numba_available, warmup
+
     info = machine_info()
     print(
         f"acp bench{' --quick' if quick else ''}: "
         + ", ".join(f"{k} {v}" for k, v in info.items()),
         flush=True,
     )
+    usable = [b for b in backends if b != "numba" or numba_available()]
+    if numba_available():
+        print(f"  warm-up (compile or load every kernel): {warmup()['seconds']:.1f} s", flush=True)
     records = [record("machine", 0.0, "-", **info)]
-    records += run_suites(discover_suites(), quick)
+    records += _run_all(discover_suites(), quick, usable)
+    records += speedups(records)
     print(format_table(records), flush=True)
     if out is not None:
         path = Path(out)

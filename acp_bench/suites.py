@@ -2,7 +2,7 @@
 reference, and the memory of one env.
 
 Registered in the entry-point group ``acp_env.benchmarks`` (names ``env``, ``particle_filter``,
-``memory``) like every other suite; records as in :mod:`acp_bench.harness`.
+``memory``, ``jit``) like every other suite; records as in :mod:`acp_bench.harness`.
 
 ============================  ======  ============================================================
 name                          unit    what
@@ -19,7 +19,13 @@ pf_step_dense_reference_us    µs      the same step computed densely (:func:`de
 pf_step_over_dense            ratio   median PF step / median dense step
 env_memory_bytes              B       one env instance, constructed and reset in a fresh process
                                       (``method`` = tracemalloc_peak | tracemalloc_retained)
+jit_seconds                   s       numba start-up in a fresh process: ``part`` = import (``import
+                                      acp_env``) | warmup (every kernel); ``cache`` = cold (empty
+                                      cache: compile) | warm (load from the cache)
 ============================  ======  ============================================================
+
+The ``env`` and ``particle_filter`` suites run once per compute backend (numpy, numba): see
+:func:`acp_bench.harness.run_bench`.
 
 How it is measured: ``time.perf_counter`` around the measured calls only, a warm-up first, then
 several repeats, medians reported. Env actions are pre-drawn uniform random actions (a table
@@ -35,10 +41,12 @@ import gc
 import io
 import json
 import math
+import os
 import pstats
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -48,17 +56,20 @@ from numpy.typing import NDArray
 
 import acp_env
 from acp_bench.harness import Record, record
+from acp_env.backend import numba_available, use_backend, warmup
 from acp_env.belief import ParticleFilter, systematic_resample
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
 
 __all__ = [
     "bench_env",
+    "bench_jit",
     "bench_memory",
     "bench_pf",
     "dense_pf_step",
     "dense_predict",
     "dense_update",
+    "jit_times",
     "profile_env",
 ]
 
@@ -300,13 +311,14 @@ def bench_pf(quick: bool) -> list[Record]:
             positions, log_w = initial.copy(), uniform.copy()
             rng = np.random.default_rng(r)  # the same noise: both filters do the same work
             gc.collect()
-            for k in steps:
-                t0 = time.perf_counter()
-                positions, log_w = dense_pf_step(
-                    positions, log_w, robots[k], readings, floorplan, sensor, sigma, rng
-                )
-                if r:
-                    times["dense"].append(time.perf_counter() - t0)
+            with use_backend("numpy"):  # the reference is numpy whatever the filter runs on
+                for k in steps:
+                    t0 = time.perf_counter()
+                    positions, log_w = dense_pf_step(
+                        positions, log_w, robots[k], readings, floorplan, sensor, sigma, rng
+                    )
+                    if r:
+                        times["dense"].append(time.perf_counter() - t0)
         medians = {}
         for key, name in (("pf", "pf_step_us"), ("dense", "pf_step_dense_reference_us")):
             us = np.array(times[key]) * 1e6
@@ -342,9 +354,16 @@ def bench_pf(quick: bool) -> list[Record]:
 def _memory_child(scenarios: Sequence[str]) -> None:
     """Print, as JSON, tracemalloc figures of constructing and resetting one env per scenario.
 
-    Run in a fresh interpreter so that no floor plan is cached yet (envs share floor plans).
+    Run in a fresh interpreter so that no floor plan is cached yet (envs share floor plans);
+    numba and the kernels are loaded first (once per process, ~30 MB of Python objects).
     """
     import tracemalloc
+
+    from acp_env.env import _floorplan_from_json
+
+    if numba_available():  # numba and the compiled kernels are per process, not per env
+        warmup()
+        _floorplan_from_json.cache_clear()
 
     rows = []
     for name in scenarios:
@@ -394,6 +413,65 @@ def bench_memory(quick: bool) -> list[Record]:
                     method=f"tracemalloc_{method}",
                 )
             )
+    return out
+
+
+# ---------------------------------------------------------------------- JIT start-up
+
+
+# run by a fresh interpreter: the seconds of ``import acp_env`` (and numba, at the backend's first
+# use) and of compiling or loading every kernel, as JSON
+_JIT_CHILD = """
+import json, time
+t0 = time.perf_counter()
+import acp_env
+from acp_env import backend
+backend.numba_available()
+imported = time.perf_counter() - t0
+print(json.dumps({"import_s": imported, "warmup_s": backend.warmup()["seconds"]}))
+"""
+
+
+def _run_jit_child(cache_dir: str | None) -> dict[str, float]:
+    """Run ``_JIT_CHILD`` in a fresh interpreter, with ``NUMBA_CACHE_DIR=cache_dir`` if given
+    (else the same cache as this process)."""
+    env = {**os.environ, "ACP_BACKEND": "numba"}
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    proc = subprocess.run(
+        [sys.executable, "-c", _JIT_CHILD],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        check=False,
+        env=env,
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"JIT child process failed: {proc.stderr.strip()[-500:]}")
+    times: dict[str, float] = json.loads(proc.stdout.strip().splitlines()[-1])
+    return times
+
+
+def jit_times(cold: bool) -> dict[str, dict[str, float]]:
+    """Start-up of the numba backend in fresh processes: ``{"cold": ..., "warm": ...}``, each
+    ``{"import_s", "warmup_s"}``. ``cold`` uses an empty cache dir (everything compiles), then
+    the same dir again (everything loads); without ``cold`` only a start from this process's
+    cache (call :func:`acp_env.backend.warmup` first to fill it)."""
+    if not cold:
+        return {"warm": _run_jit_child(None)}
+    with tempfile.TemporaryDirectory(prefix="acp-jit-") as cache:
+        first = _run_jit_child(cache)
+        return {"cold": first, "warm": _run_jit_child(cache)}
+
+
+def bench_jit(quick: bool) -> list[Record]:
+    """``jit_seconds``: cold (full run only) and warm start-up of the numba backend."""
+    if not numba_available():
+        return []
+    out = []
+    for cache, times in jit_times(cold=not quick).items():
+        for part in ("import", "warmup"):
+            out.append(record("jit_seconds", times[f"{part}_s"], "s", part=part, cache=cache))
     return out
 
 

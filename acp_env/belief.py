@@ -19,11 +19,13 @@ Contract and shapes:
 from __future__ import annotations
 
 import math
+from types import ModuleType
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from acp_env.backend import env_kernels
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
 
@@ -147,7 +149,10 @@ class ParticleFilter:
             self._set_log_weights(np.log(w))
 
     def _set_log_weights(self, log_w: FloatArray) -> None:
-        shifted = log_w - log_w.max()
+        self._normalise_shifted(log_w - log_w.max())
+
+    def _normalise_shifted(self, shifted: FloatArray) -> None:
+        """Store the weights for log-weights ``shifted`` whose max is 0 (numpy's exp)."""
         w = np.exp(shifted)
         total = w.sum()
         w /= total
@@ -155,13 +160,32 @@ class ParticleFilter:
 
     def _store_uniform(self) -> None:
         n = self.n_particles
-        self._store(np.full(n, -math.log(n)), np.full(n, 1.0 / n))
+        uniform = getattr(self, "_uniform", None)
+        if uniform is None or len(uniform[0]) != n:
+            # read-only, so one pair of arrays serves every resampling at this N
+            self._uniform = (np.full(n, -math.log(n)), np.full(n, 1.0 / n))
+            self._store(*self._uniform)
+            return
+        self._log_weights, self._weights = self._uniform
 
     # ---------------------------------------------------------------- the filter
 
     def predict(self, rng: np.random.Generator) -> None:
         """Random walk with σ per axis; moves that cross a wall are rejected (particle stays)."""
         proposals = rng.standard_normal(self.positions.shape)
+        kernels = env_kernels()
+        if kernels is not None:
+            fp = self.floorplan
+            kernels.pf_predict(
+                self.positions,
+                self._rects,
+                proposals,
+                self.sigma,
+                fp.wall_thickness**2,
+                0.5 * fp.wall_thickness,
+                *fp.kernel_geometry(),
+            )
+            return
         proposals *= self.sigma
         proposals += self.positions
         rects = self.floorplan.free_rect_index(proposals)
@@ -194,11 +218,28 @@ class ParticleFilter:
         if len(xy) != len(z):
             raise ValueError(f"update: {len(xy)} robot positions but {len(z)} readings")
         self.last_collapse = None
-        log_w = self.log_weights + self._log_likelihood(self.positions, xy, z, sensor)
-        if np.isfinite(log_w.max()):
-            self._set_log_weights(log_w)
-            return
-        # collapse: no particle explains the readings
+        kernels = env_kernels()
+        if kernels is not None:
+            total = sensor.log_posterior(self._log_weights, self.positions, xy, z)
+            finite, shifted = kernels.shift_by_max(total)
+            if finite:
+                self._normalise_shifted(shifted)
+                return
+        else:
+            log_w = self.log_weights + self._log_likelihood(self.positions, xy, z, sensor)
+            if np.isfinite(log_w.max()):
+                self._set_log_weights(log_w)
+                return
+        self._recover(xy, z, sensor, rng)
+
+    def _recover(
+        self,
+        xy: FloatArray,
+        z: NDArray[np.bool_],
+        sensor: RFIDSensor,
+        rng: np.random.Generator | None,
+    ) -> None:
+        """Collapse: no particle explains the readings. Redraw uniformly, else skip them."""
         self.n_collapses += 1
         if rng is not None:
             fresh = self.floorplan.sample_free(self.n_particles, rng)
@@ -222,9 +263,15 @@ class ParticleFilter:
             and self.effective_sample_size() >= self.ess_threshold * self.n_particles
         ):
             return False
-        idx = systematic_resample(self.weights, rng)
-        self.positions = np.take(self.positions, idx, axis=0)
-        self._rects = np.take(self._rects, idx)
+        kernels = env_kernels()
+        if kernels is not None:
+            self.positions, self._rects = kernels.pf_resample(
+                self.positions, self._rects, self.weights, rng.random()
+            )
+        else:
+            idx = systematic_resample(self.weights, rng)
+            self.positions = np.take(self.positions, idx, axis=0)
+            self._rects = np.take(self._rects, idx)
         self._store_uniform()
         return True
 
@@ -236,8 +283,74 @@ class ParticleFilter:
         rng: np.random.Generator,
     ) -> None:
         """One PF iteration: predict → update (all robots) → resample."""
+        kernels = env_kernels()
+        if kernels is not None and self._fusable(sensor):
+            self._step_compiled(kernels, robot_xy, readings, sensor, rng)
+            return
         self.predict(rng)
         self.update(robot_xy, readings, sensor, rng)
+        self.resample(rng)
+
+    def _fusable(self, sensor: RFIDSensor) -> bool:
+        """The fused step computes exactly predict → update → resample: not if a subclass
+        overrides one of them (or the sensor its likelihood), or the sensor has another map."""
+        cls = type(self)
+        return (
+            sensor.floorplan in (None, self.floorplan)
+            and cls.predict is ParticleFilter.predict
+            and cls.update is ParticleFilter.update
+            and cls.resample is ParticleFilter.resample
+            and cls._log_likelihood is ParticleFilter._log_likelihood
+            and type(sensor).log_likelihood_many is RFIDSensor.log_likelihood_many
+        )
+
+    def _step_compiled(
+        self,
+        kernels: ModuleType,
+        robot_xy: FloatArray,
+        readings: NDArray[np.bool_],
+        sensor: RFIDSensor,
+        rng: np.random.Generator,
+    ) -> None:
+        """:meth:`step` in two fused kernels (predict + in-range pairs, posterior + its max);
+        numpy's ``log``/``exp`` between them, the collapse recovery in Python. The same draws
+        from ``rng`` in the same order, the same results."""
+        xy = np.ascontiguousarray(robot_xy, dtype=np.float64).reshape(-1, 2)
+        z = np.ascontiguousarray(readings, dtype=np.bool_).reshape(-1)
+        if len(xy) != len(z):
+            raise ValueError(f"update: {len(xy)} robot positions but {len(z)} readings")
+        fp = self.floorplan
+        normals = rng.standard_normal(self.positions.shape)
+        robot, point, likelihood = kernels.pf_predict_pairs(
+            self.positions,
+            self._rects,
+            normals,
+            self.sigma,
+            0.5 * fp.wall_thickness,
+            xy,
+            z,
+            sensor.max_range**2,
+            sensor.r50,
+            sensor._scale,
+            sensor.fp,
+            sensor._gain,
+            bool(sensor.occlusion),
+            fp.wall_thickness**2,
+            *fp.kernel_geometry(),
+        )
+        if likelihood.all():  # the common case, without errstate's cost
+            values = np.log(likelihood)
+        else:  # an impossible reading somewhere (fp = 0 or fn = 0): log 0 = -inf
+            with np.errstate(divide="ignore"):
+                values = np.log(likelihood)
+        self.last_collapse = None
+        finite, shifted = kernels.pf_posterior(
+            self._log_weights, robot, point, values, z, sensor.fp, sensor._log_rest
+        )
+        if finite:
+            self._normalise_shifted(shifted)
+        else:
+            self._recover(xy, z, sensor, rng)
         self.resample(rng)
 
     # ---------------------------------------------------------------- summaries
@@ -255,6 +368,11 @@ class ParticleFilter:
 
     def accessible_mass(self) -> float:
         """Belief mass where robots can go (the paper's "clear" criterion)."""
+        kernels = env_kernels()
+        if kernels is not None:
+            return float(
+                kernels.accessible_mass(self.weights, self._rects, self.floorplan._free_accessible)
+            )
         return float(self.weights[self.floorplan.rect_accessible(self._rects)].sum())
 
     def mean(self) -> FloatArray:
@@ -270,9 +388,16 @@ class ParticleFilter:
         fp = self.floorplan
         n_cols = math.ceil((fp.bounds.x1 - fp.bounds.x0) / cell)
         n_rows = math.ceil((fp.bounds.y1 - fp.bounds.y0) / cell)
-        rel = (self.positions - fp.origin) * (1.0 / cell)
-        c = np.minimum(rel[:, 0].astype(np.intp), n_cols - 1)  # particles are inside the bounds
-        r = np.minimum(rel[:, 1].astype(np.intp), n_rows - 1)
-        mass = np.bincount(r * n_cols + c, weights=self.weights, minlength=n_rows * n_cols)
-        mass = mass[mass > 0]
+        kernels = env_kernels()
+        if kernels is not None:
+            ox, oy = float(fp.origin[0]), float(fp.origin[1])
+            mass = kernels.grid_masses(
+                self.positions, self.weights, ox, oy, 1.0 / cell, n_cols, n_rows
+            )
+        else:
+            rel = (self.positions - fp.origin) * (1.0 / cell)
+            c = np.minimum(rel[:, 0].astype(np.intp), n_cols - 1)  # particles are inside the map
+            r = np.minimum(rel[:, 1].astype(np.intp), n_rows - 1)
+            mass = np.bincount(r * n_cols + c, weights=self.weights, minlength=n_rows * n_cols)
+            mass = mass[mass > 0]
         return float(-(mass * np.log(mass)).sum() + 2.0 * math.log(cell))

@@ -1,6 +1,6 @@
 """Benchmark suite of the evaluation runner: episodes per minute, scaling, Ray's overhead.
 
-``run(quick) -> list[record]`` (records as in :mod:`acp_env.bench`), registered in the
+``run(quick) -> list[record]`` (records as in :mod:`acp_bench.harness`), registered in the
 ``acp_env.benchmarks`` entry-point group so that ``acp bench`` runs it.
 
 The workload is the ``smoke`` experiment (two_rooms, 2 robots, 300 particles, random and

@@ -61,7 +61,7 @@ def test_clear_terminates_on_the_step_the_mass_drops() -> None:
     # every particle in the closed room: the first step's update finds no mass in reach
     belief.set_particles(_closed_room_points(env, len(belief.weights)))
     actions = {a: np.zeros(2, np.float32) for a in env.agents}
-    _, rewards, terminations, truncations, infos = env.step(actions)
+    _, rewards, terminations, truncations, _ = env.step(actions)
     assert all(terminations.values()) and not any(truncations.values())
     assert env.agents == []
     metrics = env.unwrapped.episode_metrics()

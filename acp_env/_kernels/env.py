@@ -1,0 +1,914 @@
+"""Compiled env kernels: floor-plan point tests, the fused particle-filter step, sensor readings,
+belief summaries and observation rasters.
+
+Every kernel reproduces its numpy reference operation by operation (same formulas, same order
+of floating-point operations, numpy's pairwise summation where numpy sums), so positions,
+resampling indices, readings and rasters are bit for bit those of the reference. The exceptions
+are ``log``/``exp``, which here are the C library's (numpy's SIMD versions may differ in the last
+bit); ``erfc`` is a port of scipy's (cephes) so that it matches ``scipy.special.erfc`` exactly.
+
+Floor-plan arrays (from :class:`acp_env.maps.FloorPlan`, see ``FloorPlan.kernel_geometry``):
+``blocks`` (⌈R/8⌉, ⌈C/8⌉) int16 the label shared by all cells of an 8 × 8 block, or -3 (a small
+table that stays in cache: most points are answered by it),
+``label`` (R·C,) int16 cell label (k: inside free rectangle k; -1: wall; -2: test exactly),
+``ids`` (2, R·C) int16 the free rectangles overlapping each cell, ``bounds`` (K, 4) float64
+``[x0, x1, y0, y1]`` [m], ``origin`` (2,) [m], ``inv_cell`` [1/m], ``rows``, ``cols``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from acp_env._kernels import helper, inline, kernel
+
+# ------------------------------------------------------------------------------ numerics
+
+# cephes ndtr.c coefficients (as in scipy.special.erfc)
+_ERFC_P = np.array(
+    [
+        2.46196981473530512524e-10,
+        5.64189564831068821977e-1,
+        7.46321056442269912687e0,
+        4.86371970985681366614e1,
+        1.96520832956077098242e2,
+        5.26445194995477358631e2,
+        9.34528527171957607540e2,
+        1.02755188689515710272e3,
+        5.57535335369399327526e2,
+    ]
+)
+_ERFC_Q = np.array(
+    [
+        1.32281951154744992508e1,
+        8.67072140885989742329e1,
+        3.54937778887819891062e2,
+        9.75708501743205489753e2,
+        1.82390916687909736289e3,
+        2.24633760818710981792e3,
+        1.65666309194161350182e3,
+        5.57535340817727675546e2,
+    ]
+)
+_ERFC_R = np.array(
+    [
+        5.64189583547755073984e-1,
+        1.27536670759978104416e0,
+        5.01905042251180477414e0,
+        6.16021097993053585195e0,
+        7.40974269950448939160e0,
+        2.97886665372100240670e0,
+    ]
+)
+_ERFC_S = np.array(
+    [
+        2.26052863220117276590e0,
+        9.39603524938001434673e0,
+        1.20489539808096656605e1,
+        1.70814450747565897222e1,
+        9.60896809063285878198e0,
+        3.36907645100081516050e0,
+    ]
+)
+_ERF_T = np.array(
+    [
+        9.60497373987051638749e0,
+        9.00260197203842689217e1,
+        2.23200534594684319226e3,
+        7.00332514112805075473e3,
+        5.55923013010394962768e4,
+    ]
+)
+_ERF_U = np.array(
+    [
+        3.35617141647503099647e1,
+        5.21357949780152679795e2,
+        4.59432382970980127987e3,
+        2.26290000613890934246e4,
+        4.92673942608635921086e4,
+    ]
+)
+_MAXLOG = 7.09782712893383996843e2
+
+
+@inline
+def _polevl(x: float, c: np.ndarray) -> float:
+    acc = c[0]
+    for i in range(1, c.size):
+        acc = acc * x + c[i]
+    return acc
+
+
+@inline
+def _p1evl(x: float, c: np.ndarray) -> float:
+    acc = x + c[0]
+    for i in range(1, c.size):
+        acc = acc * x + c[i]
+    return acc
+
+
+@inline
+def _erfc(a: float) -> float:
+    """``scipy.special.erfc`` (cephes), bit for bit."""
+    if math.isnan(a):
+        return a
+    x = -a if a < 0.0 else a
+    if x < 1.0:  # 1 - erf(a), with erf(-a) = -erf(a)
+        z = x * x
+        e = x * _polevl(z, _ERF_T) / _p1evl(z, _ERF_U)
+        return 1.0 - (-e if a < 0.0 else e)
+    z = -a * a
+    if z < -_MAXLOG:
+        return 2.0 if a < 0.0 else 0.0
+    z = math.exp(z)
+    if x < 8.0:
+        p = _polevl(x, _ERFC_P)
+        q = _p1evl(x, _ERFC_Q)
+    else:
+        p = _polevl(x, _ERFC_R)
+        q = _p1evl(x, _ERFC_S)
+    y = (z * p) / q
+    if a < 0.0:
+        y = 2.0 - y
+    if y != 0.0:
+        return y
+    return 2.0 if a < 0.0 else 0.0
+
+
+@kernel
+def erfc_many(a: np.ndarray) -> np.ndarray:
+    """(n,) ``erfc`` of (n,) float64 (for the tests)."""
+    out = np.empty(a.size)
+    for i in range(a.size):
+        out[i] = _erfc(a[i])
+    return out
+
+
+@inline
+def _sum_block(a: np.ndarray, lo: int, n: int) -> float:
+    """numpy's pairwise-sum leaf (n <= 128): 8 running sums, combined as a tree."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = lo + 8
+    end8 = lo + n - n % 8
+    while i < end8:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < lo + n:
+        res += a[i]
+        i += 1
+    return res
+
+
+@kernel
+def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """``a[lo:lo+n].sum()`` exactly as numpy sums float64 (pairwise, blocks of 128).
+
+    numpy recurses, splitting n into ``n2 = n//2 - (n//2) % 8`` and ``n - n2``; this walks the
+    same tree with an explicit stack (numba's cache mishandles recursive functions).
+    """
+    if n <= 128:
+        return 0.0 + _sum_block(a, lo, n)
+    starts = np.empty(64, np.int64)
+    sizes = np.empty(64, np.int64)
+    phase = np.zeros(64, np.int64)
+    values = np.empty(64)
+    top, n_values = 0, 0
+    starts[0], sizes[0] = lo, n
+    while top >= 0:
+        s, k = starts[top], sizes[top]
+        if k <= 128:
+            values[n_values] = _sum_block(a, s, k)
+            n_values += 1
+            top -= 1
+            continue
+        half = k // 2
+        half -= half % 8
+        if phase[top] == 0:
+            phase[top] = 1
+            top += 1
+            starts[top], sizes[top], phase[top] = s, half, 0
+        elif phase[top] == 1:
+            phase[top] = 2
+            top += 1
+            starts[top], sizes[top], phase[top] = s + half, k - half, 0
+        else:
+            values[n_values - 2] = values[n_values - 2] + values[n_values - 1]
+            n_values -= 1
+            top -= 1
+    return 0.0 + values[0]
+
+
+# ------------------------------------------------------------------------------ geometry
+
+_BLOCK_SHIFT = 3  # blocks of 8 x 8 raster cells (FloorPlan.BLOCK)
+
+
+@helper
+def _rects(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    blocks: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> np.ndarray:
+    """(n,) int64 ``FloorPlan.free_rect_index`` of the points ``(xs, ys)`` (n,) each [m]: a free
+    rectangle holding the point (the raster cell's first layer wins), or -1 (in a wall).
+
+    A batch per call: a helper called per point would pay numba's reference counting of its
+    array arguments at every call (~10x the lookup itself).
+    """
+    out = np.empty(xs.size, np.int64)
+    for i in range(xs.size):
+        x, y = xs[i], ys[i]
+        u = min(max(int((x - ox) * inv_cell), 0), cols - 1)
+        v = min(max(int((y - oy) * inv_cell), 0), rows - 1)
+        f = v * cols + u
+        k = blocks[v >> _BLOCK_SHIFT, u >> _BLOCK_SHIFT]  # small, stays in cache
+        if k == -3:  # the block is not uniform: the cell's own label
+            k = label[f]
+        if k == -2:  # a rectangle edge cuts the cell: test the point exactly
+            k = -1
+            for layer in (1, 0):  # layer 0 wins
+                r = ids[layer, f]
+                if (
+                    r >= 0
+                    and bounds[r, 0] <= x <= bounds[r, 1]
+                    and bounds[r, 2] <= y <= bounds[r, 3]
+                ):
+                    k = r
+        out[i] = k
+    return out
+
+
+@helper
+def _segments_clear(
+    sx: np.ndarray,
+    sy: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    n_inner: int,
+    blocks: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> np.ndarray:
+    """(n,) True where every inner sample ``s + (j / n_inner)·d``, 0 < j < n_inner, of segment
+    ``s → s + d`` is in free space (``FloorPlan.inner_free``'s samples)."""
+    n = sx.size
+    k = max(n_inner - 1, 0)
+    xs = np.empty(n * k)
+    ys = np.empty(n * k)
+    for i in range(n):
+        for j in range(1, n_inner):
+            f = j / n_inner
+            xs[i * k + j - 1] = sx[i] + f * dx[i]
+            ys[i * k + j - 1] = sy[i] + f * dy[i]
+    hit = _rects(xs, ys, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols)
+    clear = np.ones(n, np.bool_)
+    for i in range(n):
+        for j in range(k):
+            if hit[i * k + j] < 0:
+                clear[i] = False
+                break
+    return clear
+
+
+@kernel
+def free_rect_index(
+    points: np.ndarray,
+    blocks: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> np.ndarray:
+    """(N,) int64 ``FloorPlan.free_rect_index`` of points (N, 2)."""
+    xs = np.ascontiguousarray(points[:, 0])
+    ys = np.ascontiguousarray(points[:, 1])
+    return _rects(xs, ys, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols)
+
+
+# ------------------------------------------------------------------------------ particle filter
+
+
+@kernel
+def pf_predict(
+    positions: np.ndarray,
+    rects: np.ndarray,
+    normals: np.ndarray,
+    sigma: float,
+    wall2: float,
+    step: float,
+    blocks: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> None:
+    """``ParticleFilter.predict`` in place: random walk ``positions + sigma·normals`` (N, 2);
+    a move ending outside free space or whose inner samples (every ``step`` m, the count set by
+    the longest candidate move, as in ``FloorPlan.inner_free``) hit a wall is rejected.
+
+    ``wall2`` is the squared wall thickness: shorter moves, and moves within one free rectangle,
+    need no inner samples.
+    """
+    n = positions.shape[0]
+    px = np.empty(n)
+    py = np.empty(n)
+    for i in range(n):
+        px[i] = normals[i, 0] * sigma + positions[i, 0]
+        py[i] = normals[i, 1] * sigma + positions[i, 1]
+    new_rect = _rects(px, py, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols)
+    # moves between rectangles that are long enough to cross a wall: test their inner samples
+    candidate = np.zeros(n, np.bool_)
+    longest2 = -1.0
+    n_candidates = 0
+    for i in range(n):
+        if new_rect[i] >= 0 and new_rect[i] != rects[i]:
+            dx = px[i] - positions[i, 0]
+            dy = py[i] - positions[i, 1]
+            length2 = dx * dx + dy * dy
+            if length2 >= wall2:
+                candidate[i] = True
+                n_candidates += 1
+                longest2 = max(longest2, length2)
+    clear = np.ones(n, np.bool_)
+    if n_candidates:
+        which = np.flatnonzero(candidate)
+        sx = np.empty(n_candidates)
+        sy = np.empty(n_candidates)
+        dx_ = np.empty(n_candidates)
+        dy_ = np.empty(n_candidates)
+        for c in range(n_candidates):
+            i = which[c]
+            sx[c], sy[c] = positions[i, 0], positions[i, 1]
+            dx_[c], dy_[c] = px[i] - sx[c], py[i] - sy[c]
+        n_inner = math.ceil(math.sqrt(longest2) / step)
+        ok = _segments_clear(
+            sx, sy, dx_, dy_, n_inner, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols
+        )
+        for c in range(n_candidates):
+            clear[which[c]] = ok[c]
+    for i in range(n):
+        if new_rect[i] >= 0 and clear[i]:
+            positions[i, 0] = px[i]
+            positions[i, 1] = py[i]
+            rects[i] = new_rect[i]
+
+
+@kernel
+def likelihood_pairs(
+    points: np.ndarray,
+    robot_xy: np.ndarray,
+    readings: np.ndarray,
+    r2: float,
+    r50: float,
+    scale: float,
+    fp: float,
+    gain: float,
+    occlusion: bool,
+    wall2: float,
+    blocks: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The in-range (robot, point) pairs of ``RFIDSensor.log_likelihood_many`` and the
+    likelihood of each pair's reading: ``(robot (P,), point (P,), likelihood (P,))``.
+
+    points (N, 2), robot_xy (m, 2) [m], readings (m,) bool; pairs in ``np.nonzero`` order
+    (robot-major); ``r2`` squared range, ``gain`` = 1 - fp - fn. With ``occlusion`` a wall
+    between reader and point (inner samples every 0.1 m, their count set by the longest pair of
+    the batch) zeroes the detection probability. The caller takes numpy's ``log`` of the
+    likelihoods (see the module docstring) and passes it to :func:`sum_log_likelihood`.
+    """
+    n = points.shape[0]
+    m = robot_xy.shape[0]
+    cap = n * m
+    pair_robot = np.empty(cap, np.int64)
+    pair_point = np.empty(cap, np.int64)
+    pair_d2 = np.empty(cap)
+    n_pairs = 0
+    for i in range(m):
+        rx, ry = robot_xy[i, 0], robot_xy[i, 1]
+        for j in range(n):
+            dx = points[j, 0] - rx
+            dy = points[j, 1] - ry
+            d2 = dx * dx
+            d2 += dy * dy
+            if d2 < r2:
+                pair_robot[n_pairs] = i
+                pair_point[n_pairs] = j
+                pair_d2[n_pairs] = d2
+                n_pairs += 1
+    visible = np.ones(n_pairs, np.bool_)
+    if occlusion and n_pairs > 0:
+        robot_rect = _rects(
+            np.ascontiguousarray(robot_xy[:, 0]),
+            np.ascontiguousarray(robot_xy[:, 1]),
+            blocks,
+            label,
+            ids,
+            bounds,
+            ox,
+            oy,
+            inv_cell,
+            rows,
+            cols,
+        )
+        qx = np.empty(n_pairs)
+        qy = np.empty(n_pairs)
+        for q in range(n_pairs):
+            qx[q] = points[pair_point[q], 0]
+            qy[q] = points[pair_point[q], 1]
+        point_rect = _rects(qx, qy, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols)
+        candidate = np.zeros(n_pairs, np.bool_)
+        longest2 = -1.0
+        for q in range(n_pairs):
+            a, b = robot_rect[pair_robot[q]], point_rect[q]
+            if a < 0 or b < 0:
+                visible[q] = False
+            elif a != b and pair_d2[q] >= wall2:
+                candidate[q] = True
+                longest2 = max(longest2, pair_d2[q])
+        if longest2 >= 0.0:
+            which = np.flatnonzero(candidate)
+            sx = np.empty(which.size)
+            sy = np.empty(which.size)
+            dx_ = np.empty(which.size)
+            dy_ = np.empty(which.size)
+            for c in range(which.size):
+                q = which[c]
+                sx[c], sy[c] = robot_xy[pair_robot[q], 0], robot_xy[pair_robot[q], 1]
+                dx_[c], dy_[c] = qx[q] - sx[c], qy[q] - sy[c]
+            n_inner = math.ceil(math.sqrt(longest2) / 0.1)
+            ok = _segments_clear(
+                sx, sy, dx_, dy_, n_inner, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols
+            )
+            for c in range(which.size):
+                visible[which[c]] = ok[c]
+    likelihood = np.empty(n_pairs)
+    for q in range(n_pairs):
+        p_det = 0.5 * _erfc((math.sqrt(pair_d2[q]) - r50) * scale)
+        if not visible[q]:
+            p_det = p_det * 0.0
+        p_true = fp + gain * p_det
+        likelihood[q] = p_true if readings[pair_robot[q]] else 1.0 - p_true
+    return pair_robot[:n_pairs], pair_point[:n_pairs], likelihood
+
+
+@kernel
+def sum_log_likelihood(
+    prior: np.ndarray,
+    pair_robot: np.ndarray,
+    pair_point: np.ndarray,
+    values: np.ndarray,
+    readings: np.ndarray,
+    fp: float,
+    log_rest: np.ndarray,
+) -> np.ndarray:
+    """(N,) ``prior`` + the summed log-likelihood of every robot's reading.
+
+    ``values`` (P,) are the pairs' log-likelihoods; out of range a reading's log-likelihood is
+    ``log_rest[1]`` (positive) or ``log_rest[0]`` (negative), numpy's ``log(fp)`` and
+    ``log(1 - fp)``; where that is impossible (``fp = 0``) the points out of this robot's range
+    get -inf. The sums run in the reference's order (a ``bincount`` over the pairs, then numpy's
+    pairwise sum of the per-robot rest).
+    """
+    n = prior.size
+    m = readings.size
+    finite_rest = np.empty(m)
+    impossible = np.zeros(m, np.bool_)
+    for i in range(m):
+        rest = fp if readings[i] else 1.0 - fp
+        impossible[i] = rest <= 0.0
+        if impossible[i]:
+            finite_rest[i] = 0.0
+        else:
+            finite_rest[i] = log_rest[1] if readings[i] else log_rest[0]
+    total = np.zeros(n)
+    for q in range(pair_point.size):
+        total[pair_point[q]] += values[q] - finite_rest[pair_robot[q]]
+    rest_sum = pairwise_sum(finite_rest, 0, m)
+    for j in range(n):
+        total[j] += rest_sum
+    for i in range(m):
+        if impossible[i]:
+            seen = np.zeros(n, np.bool_)
+            for q in range(pair_point.size):
+                if pair_robot[q] == i:
+                    seen[pair_point[q]] = True
+            for j in range(n):
+                if not seen[j]:
+                    total[j] = -math.inf
+    for j in range(n):
+        total[j] = prior[j] + total[j]
+    return total
+
+
+@kernel
+def shift_by_max(log_w: np.ndarray) -> tuple[bool, np.ndarray]:
+    """``(finite, log_w - max(log_w))``; ``finite`` is False if the max is not finite."""
+    top = -math.inf
+    for i in range(log_w.size):
+        if log_w[i] > top or math.isnan(log_w[i]):
+            top = log_w[i]
+    if not math.isfinite(top):
+        return False, log_w
+    shifted = np.empty(log_w.size)
+    for i in range(log_w.size):
+        shifted[i] = log_w[i] - top
+    return True, shifted
+
+
+@kernel
+def pf_posterior(
+    prior: np.ndarray,
+    pair_robot: np.ndarray,
+    pair_point: np.ndarray,
+    values: np.ndarray,
+    readings: np.ndarray,
+    fp: float,
+    log_rest: np.ndarray,
+) -> tuple[bool, np.ndarray]:
+    """:func:`sum_log_likelihood` then :func:`shift_by_max`, in one call."""
+    return shift_by_max(
+        sum_log_likelihood(prior, pair_robot, pair_point, values, readings, fp, log_rest)
+    )
+
+
+@kernel
+def pf_predict_pairs(
+    positions: np.ndarray,
+    rects: np.ndarray,
+    normals: np.ndarray,
+    sigma: float,
+    step: float,
+    robot_xy: np.ndarray,
+    readings: np.ndarray,
+    r2: float,
+    r50: float,
+    scale: float,
+    fp: float,
+    gain: float,
+    occlusion: bool,
+    wall2: float,
+    blocks: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`pf_predict` (in place) then :func:`likelihood_pairs` of the moved particles."""
+    pf_predict(
+        positions,
+        rects,
+        normals,
+        sigma,
+        wall2,
+        step,
+        blocks,
+        label,
+        ids,
+        bounds,
+        ox,
+        oy,
+        inv_cell,
+        rows,
+        cols,
+    )
+    return likelihood_pairs(
+        positions,
+        robot_xy,
+        readings,
+        r2,
+        r50,
+        scale,
+        fp,
+        gain,
+        occlusion,
+        wall2,
+        blocks,
+        label,
+        ids,
+        bounds,
+        ox,
+        oy,
+        inv_cell,
+        rows,
+        cols,
+    )
+
+
+@kernel
+def systematic_resample(weights: np.ndarray, u: float) -> np.ndarray:
+    """``acp_env.belief.systematic_resample`` with the uniform draw ``u`` given: (N,) indices."""
+    n = weights.size
+    cumulative = np.empty(n)
+    acc = 0.0
+    for i in range(n):
+        acc += weights[i]
+        cumulative[i] = acc
+    last = cumulative[n - 1]
+    out = np.empty(n, np.int64)
+    filled = 0
+    previous = 0.0
+    for i in range(n):
+        edge = math.ceil((cumulative[i] / last) * n - u)
+        edge = min(max(edge, 0.0), float(n))
+        count = int(edge - previous)
+        previous = edge
+        for _ in range(count):
+            out[filled] = i
+            filled += 1
+    return out[:filled]
+
+
+@kernel
+def pf_resample(
+    positions: np.ndarray, rects: np.ndarray, weights: np.ndarray, u: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Systematic resampling of the particle set: the new ``(positions, rects)``."""
+    idx = systematic_resample(weights, u)
+    n = idx.size
+    new_positions = np.empty((n, 2))
+    new_rects = np.empty(n, rects.dtype)
+    for i in range(n):
+        j = idx[i]
+        new_positions[i, 0] = positions[j, 0]
+        new_positions[i, 1] = positions[j, 1]
+        new_rects[i] = rects[j]
+    return new_positions, new_rects
+
+
+# ------------------------------------------------------------------------------ sensor
+
+
+@kernel
+def sample_readings(
+    robot_xy: np.ndarray,
+    tx: float,
+    ty: float,
+    u: np.ndarray,
+    max_range: float,
+    r50: float,
+    scale: float,
+    fp: float,
+    gain: float,
+    occlusion: bool,
+    wall2: float,
+    blocks: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``RFIDSensor.sample`` for every robot with the uniforms ``u`` (m,): (readings, detections).
+
+    ``math.hypot`` and ``math.erfc`` are the C library's, as in the reference.
+    """
+    m = robot_xy.shape[0]
+    readings = np.zeros(m, np.bool_)
+    detections = np.zeros(m, np.bool_)
+    for i in range(m):
+        rx, ry = robot_xy[i, 0], robot_xy[i, 1]
+        d = math.hypot(tx - rx, ty - ry)
+        p = 0.5 * math.erfc((d - r50) * scale) if d < max_range else 0.0
+        if occlusion and p > 0:
+            ends = _rects(
+                np.array([rx, tx]),
+                np.array([ry, ty]),
+                blocks,
+                label,
+                ids,
+                bounds,
+                ox,
+                oy,
+                inv_cell,
+                rows,
+                cols,
+            )
+            seen = ends[0] >= 0 and ends[1] >= 0
+            dx, dy = tx - rx, ty - ry
+            length2 = dx * dx + dy * dy
+            if seen and ends[0] != ends[1] and length2 >= wall2:
+                n_inner = math.ceil(math.sqrt(length2) / 0.1)
+                seen = _segments_clear(
+                    np.array([rx]),
+                    np.array([ry]),
+                    np.array([dx]),
+                    np.array([dy]),
+                    n_inner,
+                    blocks,
+                    label,
+                    ids,
+                    bounds,
+                    ox,
+                    oy,
+                    inv_cell,
+                    rows,
+                    cols,
+                )[0]
+            if not seen:
+                p = 0.0
+        p_tag = gain * p
+        readings[i] = u[i] < p_tag + fp
+        detections[i] = u[i] < p_tag
+    return readings, detections
+
+
+# ------------------------------------------------------------------------------ belief summaries
+
+
+@kernel
+def accessible_mass(weights: np.ndarray, rects: np.ndarray, rect_accessible: np.ndarray) -> float:
+    """``ParticleFilter.accessible_mass``: numpy's sum of the weights of particles whose free
+    rectangle (``rects`` (N,), -1 in a wall) is accessible (``rect_accessible`` (K,) bool)."""
+    picked = np.empty(weights.size)
+    n = 0
+    for i in range(weights.size):
+        k = rects[i]
+        if k >= 0 and rect_accessible[k]:
+            picked[n] = weights[i]
+            n += 1
+    return pairwise_sum(picked, 0, n)
+
+
+@kernel
+def grid_masses(
+    positions: np.ndarray,
+    weights: np.ndarray,
+    ox: float,
+    oy: float,
+    inv: float,
+    cols: int,
+    rows: int,
+) -> np.ndarray:
+    """The non-zero cell masses of ``ParticleFilter.spatial_entropy``, in cell order.
+
+    Cells of ``1 / inv`` m from ``(ox, oy)``; particles are inside the map, so their column and
+    row are only clipped from above (as in the reference's ``bincount``).
+    """
+    mass = np.zeros(rows * cols)
+    for i in range(weights.size):
+        c = min(int((positions[i, 0] - ox) * inv), cols - 1)
+        r = min(int((positions[i, 1] - oy) * inv), rows - 1)
+        mass[r * cols + c] += weights[i]
+    n = 0
+    for k in range(mass.size):
+        if mass[k] > 0:
+            mass[n] = mass[k]
+            n += 1
+    return mass[:n]
+
+
+@inline
+def _cell(x: float, y: float, ox: float, oy: float, inv: float, rows: int, cols: int) -> int:
+    """``ObservationBuilder.cells`` of one point: flat raster index, clipped to the raster."""
+    c = min(max(int((x - ox) * inv), 0), cols - 1)
+    r = min(max(int((y - oy) * inv), 0), rows - 1)
+    return r * cols + c
+
+
+@kernel
+def observations(
+    particle_xy: np.ndarray,
+    weights: np.ndarray,
+    robot_xy: np.ndarray,
+    velocities: np.ndarray,
+    cos_heading: np.ndarray,
+    sin_heading: np.ndarray,
+    readings: np.ndarray,
+    time_frac: float,
+    center: np.ndarray,
+    half_extent: np.ndarray,
+    max_speed: float,
+    obstacles: np.ndarray,
+    ox: float,
+    oy: float,
+    inv: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``ObservationBuilder.build``: ``(rasters (m, 4, H, W), shared (3, H, W), states (m, 8))``.
+
+    ``shared``: channel 0 the particle mass per cell over the largest, 1 ``obstacles`` (H, W),
+    2 every robot's cell. Robot i's raster is ``shared`` with its own cell in channel 3, and in
+    channel 2 only if another robot shares that cell. ``states`` as ``state_vectors`` with the
+    heading's cosine and sine given (numpy's). float32, as the reference's casts.
+    """
+    rows, cols = obstacles.shape
+    mass = np.zeros(rows * cols)
+    for i in range(weights.size):
+        mass[_cell(particle_xy[i, 0], particle_xy[i, 1], ox, oy, inv, rows, cols)] += weights[i]
+    top = -math.inf
+    for k in range(mass.size):
+        top = max(top, mass[k])
+    if top > 0:
+        for k in range(mass.size):
+            mass[k] /= top
+    shared = np.empty((3, rows, cols), np.float32)
+    for r in range(rows):
+        for c in range(cols):
+            shared[0, r, c] = np.float32(mass[r * cols + c])
+            shared[1, r, c] = obstacles[r, c]
+            shared[2, r, c] = 0.0
+    m = robot_xy.shape[0]
+    cells = np.empty(m, np.int64)
+    counts = np.zeros(rows * cols, np.int64)
+    for i in range(m):
+        cells[i] = _cell(robot_xy[i, 0], robot_xy[i, 1], ox, oy, inv, rows, cols)
+        counts[cells[i]] += 1
+        shared[2, cells[i] // cols, cells[i] % cols] = 1.0
+    rasters = np.empty((m, 4, rows, cols), np.float32)
+    for i in range(m):
+        rasters[i, :3] = shared
+        rasters[i, 3] = 0.0
+        r, c = cells[i] // cols, cells[i] % cols
+        rasters[i, 2, r, c] = 1.0 if counts[cells[i]] > 1 else 0.0
+        rasters[i, 3, r, c] = 1.0
+    states = np.empty((m, 8), np.float32)
+    for i in range(m):
+        row = (
+            (robot_xy[i, 0] - center[0]) / half_extent[0],
+            (robot_xy[i, 1] - center[1]) / half_extent[1],
+            cos_heading[i],
+            sin_heading[i],
+            velocities[i, 0] / max_speed,
+            velocities[i, 1] / max_speed,
+            1.0 if readings[i] else 0.0,
+            time_frac,
+        )
+        for k in range(8):
+            states[i, k] = np.float32(min(max(row[k], -1.0), 1.0))
+    return rasters, shared, states
+
+
+# ------------------------------------------------------------------------------ actions
+
+
+@kernel
+def velocities(actions: np.ndarray, max_speed: float) -> tuple[bool, np.ndarray]:
+    """``ACPParallelEnv._velocities`` after parsing: ``(finite, v)`` with ``actions`` (m, 2)
+    clipped to [-1, 1], commands faster than 1 scaled to 1 (``math.hypot`` is numpy's), times
+    ``max_speed`` [m/s]. ``finite`` False (and ``v`` to be ignored) on NaN/inf."""
+    m = actions.shape[0]
+    v = np.empty((m, 2))
+    for i in range(m):
+        for k in range(2):
+            a = actions[i, k]
+            if not math.isfinite(a):
+                return False, v
+            v[i, k] = min(max(a, -1.0), 1.0)
+    for i in range(m):
+        speed = math.hypot(v[i, 0], v[i, 1])
+        for k in range(2):
+            if speed > 1.0:
+                v[i, k] /= speed
+            v[i, k] = v[i, k] * max_speed
+    return True, v
