@@ -4,8 +4,10 @@ Other packages add subcommands through the entry-point group ``acp_env.commands`
 that receives argparse's subparsers and registers its parser with ``set_defaults(func=...)``,
 ``func(args) -> int``); ``acp train`` comes from ``train`` this way.
 
-Every subcommand turns bad input (a bad scenario field, an unknown method) into one clean
-message on stderr and exit status 2, never a traceback.
+Every subcommand turns bad input (a bad scenario field, an unknown method, an ``--out`` that
+cannot be a folder) into one clean message on stderr and exit status 2, and a failure of the
+machine rather than of the input (a full disk, a read-only folder, a crashed worker, an
+unreachable Ray cluster) into one message and exit status 3 — never a traceback.
 """
 
 from __future__ import annotations
@@ -22,7 +24,24 @@ import yaml
 
 from acp_env.config import ScenarioError
 
-__all__ = ["main"]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_ENVIRONMENT", "main"]
+
+EXIT_BAD_INPUT = 2  # the command line or a file it names is wrong: fix the input
+EXIT_ENVIRONMENT = 3  # the machine failed (disk full, read-only, a worker died): not the input
+
+
+def _yaml_value(flag: str, item: str, value: str) -> Any:
+    """The YAML value of ``flag KEY=VALUE``; a value that is not YAML is a ``ValueError``."""
+    from acp_env.config import safe_load_yaml
+
+    try:
+        return safe_load_yaml(value)
+    except (yaml.YAMLError, ValueError) as exc:
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(
+            f"{flag} {item!r}: the value is not valid YAML ({problem}); quote text "
+            "that starts with @, [, {, etc. (e.g. description='\"[draft]\"')"
+        ) from None
 
 
 def _parse_sets(items: Sequence[str] | None) -> dict[str, Any]:
@@ -32,7 +51,7 @@ def _parse_sets(items: Sequence[str] | None) -> dict[str, Any]:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. robots.count=3")
-        out[key.strip()] = yaml.safe_load(value)
+        out[key.strip()] = _yaml_value("--set", item, value)
     return out
 
 
@@ -42,7 +61,7 @@ def _method_options(items: Sequence[str] | None) -> dict[str, Any]:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise ValueError(f"--option {item!r}: expected NAME=VALUE, e.g. horizon=20")
-        out[key.strip()] = yaml.safe_load(value)
+        out[key.strip()] = _yaml_value("--option", item, value)
     return out
 
 
@@ -168,7 +187,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         return 130
     except BackendError as exc:
         print(f"acp eval: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_ENVIRONMENT
     print(
         f"acp eval: {report.ran} episode(s) run ({report.failed} failed), "
         f"{report.already_done} already done, {report.total} in the experiment; "
@@ -189,6 +208,12 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from acp_env.evaluation.summary import write_summary
 
     out = Path(args.dir)
+    if not out.is_dir():
+        raise ValueError(
+            f"{out} is not a results folder"
+            + (" (it is a file)" if out.exists() else "")
+            + ": give the --out folder of `acp eval`"
+        )
     csv_path, md_path = write_summary(out)
     written = plot_all(out)
     print(f"acp plot: {csv_path}, {md_path}")
@@ -265,7 +290,9 @@ def build_parser() -> argparse.ArgumentParser:
         "configs/experiments/ or a shipped name) into DIR: "
         "episodes.csv, summary.csv/.md and plots/.",
         epilog="Exit status: 0 all episodes ran, 1 some episodes failed (they are "
-        "recorded with status=error), 2 bad input, 130 interrupted.",
+        "recorded with status=error), 2 bad input (including a --out folder another run "
+        "holds), 3 the machine failed (disk full, read-only folder, a worker or the Ray "
+        "cluster died), 130 interrupted.",
     )
     p.add_argument("experiment", help="experiment YAML path or shipped name (e.g. smoke)")
     p.add_argument("--out", required=True, metavar="DIR", help="results folder")
@@ -328,13 +355,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _os_error(exc: OSError) -> str:
+    """``OSError`` as one line: what failed, on which path (no errno prefix)."""
+    what = exc.strerror or str(exc) or type(exc).__name__
+    names = [n for n in (exc.filename, exc.filename2) if n is not None]
+    return f"{what}: {' -> '.join(str(n) for n in names)}" if names else what
+
+
+# a path that cannot be what the command needs (a file where a folder goes) is bad input;
+# any other OSError (full disk, read-only, permissions, a broken pipe) is the machine's
+_BAD_INPUT = (ScenarioError, ValueError, FileNotFoundError, NotADirectoryError, IsADirectoryError)
+
+
 def dispatch(args: argparse.Namespace) -> int:
-    """Run a parsed subcommand: bad input is one message and exit 2, Ctrl-C exit 130."""
+    """Run a parsed subcommand: bad input is one message and exit 2, a failure of the machine
+    (an ``OSError`` such as a full disk, a crashed worker) one message and exit 3, Ctrl-C 130."""
     try:
         return int(args.func(args))
-    except (ScenarioError, ValueError, FileNotFoundError) as exc:
-        print(f"acp {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    except _BAD_INPUT as exc:
+        text = _os_error(exc) if isinstance(exc, OSError) else str(exc)
+        print(f"acp {args.command}: error: {text}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (OSError, EOFError) as exc:  # BrokenPipeError, ENOSPC, EROFS, EACCES, ...
+        text = _os_error(exc) if isinstance(exc, OSError) else f"{type(exc).__name__}: {exc}"
+        print(f"acp {args.command}: error: {text}", file=sys.stderr)
+        return EXIT_ENVIRONMENT
     except KeyboardInterrupt:
         print(f"acp {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import copy
 import math
+import re
+import reprlib
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -45,6 +47,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "read_config_file",
+    "safe_load_yaml",
 ]
 
 
@@ -320,7 +323,8 @@ def format_validation_error(
     for e in err.errors():
         loc = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in e["loc"]).lstrip(".")
         msg = e["msg"].removeprefix("Value error, ")
-        got = "" if e["type"] in {"value_error", "missing"} else f" (got {e.get('input')!r})"
+        shown = short_repr(e.get("input"))
+        got = "" if e["type"] in {"value_error", "missing"} else f" (got {shown})"
         keys = (
             _block_keys(model, e["loc"][:-1]) if model and e["type"] == "extra_forbidden" else None
         )
@@ -330,30 +334,108 @@ def format_validation_error(
     return "\n".join(lines)
 
 
+YAML_ALIAS_BUDGET = 100_000
+"""Nodes that aliases may add to a YAML document beyond one per character of its text: a
+document without aliases has fewer nodes than characters, so legitimate anchors fit easily and
+an alias bomb (a few KB that expand to billions of nodes) is refused at load, not validated."""
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+_SAFE_LOADER: type[yaml.SafeLoader] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def _tree_size(data: Any, limit: int) -> int:
+    """Nodes of ``data`` counted as a tree (an aliased block once per use), at most ``limit``.
+
+    Linear in the distinct containers (sizes are memoised by identity); raises ``ValueError``
+    as soon as the count passes ``limit``, or on a recursive structure (``&a [*a]``).
+    """
+    sizes: dict[int, int] = {}
+    open_: set[int] = set()
+    stack: list[tuple[Any, bool]] = [(data, False)]
+
+    def children(node: Any) -> list[Any]:
+        return [*node.keys(), *node.values()] if isinstance(node, dict) else list(node)
+
+    while stack:
+        node, done = stack.pop()
+        if not isinstance(node, dict | list):
+            continue
+        key = id(node)
+        if done:
+            size = 1 + sum(sizes.get(id(c), 1) for c in children(node))
+            if size > limit:
+                raise ValueError(
+                    f"it expands through YAML aliases to more than {limit:,} nodes; "
+                    "write the blocks out or use fewer aliases"
+                )
+            sizes[key] = size
+            open_.discard(key)
+            continue
+        if key in sizes:
+            continue
+        if key in open_:
+            raise ValueError("it holds a recursive YAML alias (a block that contains itself)")
+        open_.add(key)
+        stack.append((node, True))
+        stack.extend((c, False) for c in children(node) if isinstance(c, dict | list))
+    return sizes.get(id(data), 1)
+
+
+def safe_load_yaml(text: str) -> Any:
+    """``yaml.safe_load`` with libyaml's C parser where installed (~10x faster on big files)
+    and a node budget: a document whose aliases expand it past ``len(text)`` +
+    :data:`YAML_ALIAS_BUDGET` nodes is refused with a ``ValueError`` (bad YAML raises
+    ``yaml.YAMLError``)."""
+    data = yaml.load(text, Loader=_SAFE_LOADER)  # a SafeLoader (C or Python)
+    if "*" in text:  # no alias without an asterisk: skip the walk for plain files
+        _tree_size(data, len(text) + YAML_ALIAS_BUDGET)
+    return data
+
+
+def short_repr(value: Any, limit: int = 200) -> str:
+    """``repr(value)`` cut to about ``limit`` characters, in bounded time on any structure."""
+    r = reprlib.Repr()
+    r.maxlevel, r.maxlist, r.maxdict, r.maxtuple, r.maxstring, r.maxother = 3, 8, 8, 8, 80, 80
+    text = r.repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def read_config_file(
     source: str | Path, folder: str, kind: str, error: type[ValueError]
 ) -> tuple[Path, str, Mapping[str, Any]]:
     """Find a config by shipped name (``configs/<folder>/<name>.yaml``) or ``.yaml`` path and
     parse it; returns ``(path, text, data)``. Every failure is an ``error`` naming the file:
-    an unknown name (listing the shipped ones), a missing file, bad YAML, not a mapping.
+    an unknown name (listing the shipped ones; a name is letters, digits, ``_ . -``, so
+    ``../x`` is no way out of ``configs/``), a missing or unreadable file, text that is not
+    UTF-8, bad YAML, an alias bomb (:func:`safe_load_yaml`), not a mapping.
     ``kind`` names the config in messages ("scenario", "experiment", "train config").
     """
     path = Path(source)
     if path.suffix not in {".yaml", ".yml"}:
         path = config_dir() / folder / f"{source}.yaml"
-        if not path.is_file():
+        if not _NAME.fullmatch(str(source)) or not path.is_file():
             shipped = sorted(p.stem for p in (config_dir() / folder).glob("*.yaml"))
             raise error(
                 f"unknown {kind} '{source}': shipped {kind}s are {shipped}, or give a "
                 "path to a .yaml file"
             )
     elif not path.is_file():
-        raise error(f"{kind} file not found: {path}")
-    text = path.read_text(encoding="utf-8")
+        folder_note = " (it is a folder)" if path.is_dir() else ""
+        raise error(f"{kind} file not found: {path}{folder_note}")
     try:
-        data = yaml.safe_load(text)
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(
+            f"{kind} file {path} is not UTF-8 text (byte {exc.start}: {exc.reason})"
+        ) from None
+    except OSError as exc:
+        raise error(f"{kind} file {path} cannot be read: {exc.strerror or exc}") from None
+    try:
+        data = safe_load_yaml(text)
     except yaml.YAMLError as exc:
         raise error(f"{kind} file {path} is not valid YAML: {exc}") from None
+    except ValueError as exc:
+        raise error(f"{kind} file {path} is refused: {exc}") from None
     if data is None:
         data = {}
     if not isinstance(data, Mapping):

@@ -37,8 +37,11 @@ from acp_env.evaluation.specs import EpisodeSpec
 
 __all__ = [
     "BACKENDS",
+    "RAY_CONNECT_TIMEOUT_S",
     "BackendError",
     "EpisodeFn",
+    "backend_session",
+    "connect_ray",
     "default_workers",
     "run_local",
     "run_ray",
@@ -166,29 +169,86 @@ def run_local(
             _stop(executor, finished)
 
 
+RAY_CONNECT_TIMEOUT_S = 10.0  # [s] to reach a Ray cluster's address before giving up
+
+
+def _probe(address: str, timeout_s: float) -> None:
+    """Fail fast when ``host:port`` (or ``ray://host:port``) accepts no TCP connection.
+
+    Ray itself retries an unreachable address for ever; this says so in ``timeout_s``.
+    ``auto`` and other forms without a port are left to Ray.
+    """
+    import socket
+
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        return
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        raise BackendError(
+            f"cannot reach the Ray cluster at --address {address} within {timeout_s:g} s "
+            f"({exc.strerror or type(exc).__name__}); start it with `ray start --head` or "
+            "leave --address out to start a local Ray"
+        ) from None
+
+
+def connect_ray(workers: int | None, address: str | None) -> bool:
+    """Initialise Ray (join ``address``, or start a local Ray with ``workers`` CPUs) unless it
+    is initialised already; True if this call started it (the caller then shuts it down)."""
+    try:
+        import ray
+    except ImportError:
+        raise BackendError("the Ray backend needs Ray: pip install 'acp[ray]'") from None
+    if ray.is_initialized():
+        return False
+    kwargs: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING}
+    if address is not None:
+        _probe(address, RAY_CONNECT_TIMEOUT_S)
+        kwargs["address"] = address
+    else:
+        kwargs["num_cpus"] = workers or default_workers()
+    try:
+        ray.init(**kwargs)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise BackendError(f"Ray did not start ({type(exc).__name__}: {exc})") from None
+    return True
+
+
+@contextlib.contextmanager
+def backend_session(backend: str, workers: int | None, address: str | None) -> Iterator[None]:
+    """Bring the backend up for the length of a run: Ray is joined (or started) on entry, so
+    that an unreachable cluster fails before anything is written, and shut down on exit if
+    this session started it. The local backend needs nothing here."""
+    if backend != "ray":
+        yield
+        return
+    started = connect_ray(workers, address)
+    try:
+        yield
+    finally:
+        if started:
+            import ray
+
+            ray.shutdown()
+
+
 def run_ray(
     specs: Sequence[EpisodeSpec], fn: EpisodeFn, workers: int | None, address: str | None = None
 ) -> Iterator[EpisodeOutcome]:
     """Run ``specs`` as Ray tasks; yield outcomes in completion order.
 
     ``address``: a Ray cluster (``"auto"``, ``"ray://host:10001"``); None starts a local Ray with
-    ``workers`` CPUs (all cores if None) unless Ray is already initialised.
+    ``workers`` CPUs (all cores if None) unless Ray is already initialised
+    (:func:`backend_session` does it beforehand in ``acp eval``).
     """
-    try:
-        import ray
-    except ImportError:
-        raise BackendError("the Ray backend needs Ray: pip install 'acp[ray]'") from None
     if not specs:
         return
-    started = False
-    if not ray.is_initialized():
-        kwargs: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING}
-        if address is not None:
-            kwargs["address"] = address
-        else:
-            kwargs["num_cpus"] = workers or default_workers()
-        ray.init(**kwargs)
-        started = True
+    started = connect_ray(workers, address)
+    import ray
+
     task = ray.remote(num_cpus=1, max_retries=2)(fn)
     limit = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
     todo = iter(specs)

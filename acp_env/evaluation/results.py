@@ -27,12 +27,13 @@ lists and dicts as JSON.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import math
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -43,24 +44,29 @@ from acp_env.evaluation.specs import EpisodeSpec
 
 __all__ = [
     "EPISODES_FILE",
+    "LOCK_FILE",
     "METRIC_COLUMNS",
     "SPEC_COLUMNS",
     "TAIL_COLUMNS",
     "TIMING_COLUMNS",
     "EpisodeLog",
+    "FolderBusy",
     "ResultsError",
     "columns_for",
     "experiment_rows",
     "format_cell",
     "grid_columns",
     "load_rows",
+    "lock_folder",
     "read_raw",
     "repair",
     "rewrite_without",
     "spec_columns",
+    "unique_rows",
 ]
 
 EPISODES_FILE = "episodes.csv"
+LOCK_FILE = ".lock"
 
 METRIC_COLUMNS: tuple[str, ...] = (
     "completion_time_s",  # [s] clear: accessible region cleared; find: first true detection
@@ -95,6 +101,44 @@ _FIXED = frozenset(SPEC_COLUMNS) | frozenset(METRIC_COLUMNS) | frozenset(TAIL_CO
 
 class ResultsError(ValueError):
     """A results folder cannot be used as asked (e.g. resuming with other columns)."""
+
+
+class FolderBusy(ResultsError):
+    """Another run holds the results folder's lock."""
+
+
+@contextlib.contextmanager
+def lock_folder(out_dir: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``out_dir`` (``out_dir/.lock``, ``fcntl.flock``) while inside.
+
+    One run per folder: a second ``acp eval`` on the same ``--out`` is refused with
+    :class:`FolderBusy` instead of appending the same episodes again. The lock belongs to the
+    open file, so the kernel releases it when the process dies (kill -9 included); the file
+    itself stays (it holds the pid of the last run, for the message). Where ``fcntl`` does not
+    exist (Windows) no lock is taken.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not on POSIX
+        yield
+        return
+    path = Path(out_dir) / LOCK_FILE
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode("ascii", errors="replace").strip()
+            raise FolderBusy(
+                f"{out_dir} is in use by another acp eval run"
+                + (f" (pid {holder})" if holder.isdigit() else "")
+                + ": wait for it to finish, or choose another --out"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode("ascii"), 0)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def columns_for(grid_keys: Iterable[str]) -> list[str]:
@@ -259,13 +303,33 @@ def load_rows(path: Path | str) -> tuple[list[str], list[dict[str, Any]]]:
     ]
 
 
-def experiment_rows(out_dir: Path | str) -> tuple[list[str], list[dict[str, Any]]]:
-    """:func:`load_rows` of ``out_dir``, restricted to the episodes of the experiment last run
-    there (``meta.json``'s ``episode_ids``): rows an edited experiment no longer has (an older
-    model, a dropped seed) stay in ``episodes.csv`` for a later ``--resume`` but are not
-    summarised or plotted. Without that list (a hand-made folder) every row counts."""
+def unique_rows(rows: Sequence[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[str]]:
+    """One row per ``episode_id`` (the last written wins, at the place of the first), and the
+    ids that appeared more than once, sorted. A folder run by one ``acp eval`` at a time has no
+    duplicates; a file concatenated by hand, or written before runs were locked, may."""
+    last: dict[str, dict[str, Any]] = {}
+    counts: dict[str, int] = {}
+    for row in rows:
+        key = row["episode_id"]
+        last[key] = row
+        counts[key] = counts.get(key, 0) + 1
+    return list(last.values()), sorted(k for k, n in counts.items() if n > 1)
+
+
+def experiment_rows(
+    out_dir: Path | str, duplicates: list[str] | None = None
+) -> tuple[list[str], list[dict[str, Any]]]:
+    """:func:`load_rows` of ``out_dir``, one row per episode id (:func:`unique_rows`; the ids
+    that repeat are appended to ``duplicates`` if given), restricted to the episodes of the
+    experiment last run there (``meta.json``'s ``episode_ids``): rows an edited experiment no
+    longer has (an older model, a dropped seed) stay in ``episodes.csv`` for a later
+    ``--resume`` but are not summarised or plotted. Without that list (a hand-made folder)
+    every row counts."""
     out = Path(out_dir)
     header, rows = load_rows(out)
+    rows, repeated = unique_rows(rows)
+    if duplicates is not None:
+        duplicates.extend(repeated)
     meta = out / "meta.json"
     if meta.is_file():
         try:

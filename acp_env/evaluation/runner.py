@@ -48,7 +48,7 @@ from typing import Any
 import yaml
 
 import acp_env
-from acp_env.evaluation.backends import EpisodeFn, default_workers, run_specs
+from acp_env.evaluation.backends import EpisodeFn, backend_session, default_workers, run_specs
 from acp_env.evaluation.config import ExperimentConfig, ExperimentError, load_experiment
 from acp_env.evaluation.episode import EpisodeOutcome, run_spec
 from acp_env.evaluation.results import (
@@ -56,6 +56,7 @@ from acp_env.evaluation.results import (
     EpisodeLog,
     ResultsError,
     columns_for,
+    lock_folder,
     read_raw,
     repair,
     rewrite_without,
@@ -65,6 +66,7 @@ from acp_env.evaluation.specs import EpisodeSpec, expand
 __all__ = ["RunInterrupted", "RunReport", "check_methods", "prepare", "run_experiment"]
 
 TRACES_DIR = "traces"
+MAX_WORKERS_PER_CORE = 4  # --workers above this many per core is refused (local backend)
 
 
 @dataclass
@@ -187,10 +189,20 @@ def _meta(
     }
 
 
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``path`` through a sibling ``.tmp`` file and a rename; on failure (a full disk)
+    the ``.tmp`` is removed and ``path`` is left as it was."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def _write_json(path: Path, data: Any) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    tmp.replace(path)
+    write_text_atomic(path, json.dumps(data, indent=2) + "\n")
 
 
 def _existing(
@@ -233,8 +245,12 @@ def _save_trace(out_dir: Path, outcome: EpisodeOutcome) -> None:
     folder.mkdir(exist_ok=True)
     target = folder / f"{outcome.row['episode_id']}.npz"
     tmp = folder / f"{outcome.row['episode_id']}.tmp.npz"
-    np.savez_compressed(tmp, allow_pickle=False, **outcome.trace)
-    tmp.replace(target)
+    try:
+        np.savez_compressed(tmp, allow_pickle=False, **outcome.trace)
+        tmp.replace(target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 @contextlib.contextmanager
@@ -299,13 +315,76 @@ def run_experiment(
     :class:`RunInterrupted` on Ctrl-C or SIGTERM.
     """
     t_start = time.perf_counter()
-    if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
+    check_workers(workers, backend)
     config, specs, text = prepare(experiment, base_dir)
     if traces is not None:
         specs = [dataclasses.replace(s, traces=traces) for s in specs]
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    make_results_folder(out)
+    with lock_folder(out), backend_session(backend, workers, address):
+        # nothing is written before the folder is ours and the backend is up
+        report = _run_locked(
+            config,
+            specs,
+            text,
+            out,
+            workers,
+            backend,
+            address,
+            resume,
+            retry_errors,
+            progress,
+            episode_fn,
+            t_start,
+        )
+        if finish:
+            finish_results(out, config, specs, progress)
+    report.wall_time_s = time.perf_counter() - t_start
+    return report
+
+
+def check_workers(workers: int | None, backend: str) -> None:
+    """``workers`` must be >= 1 and, on the local backend, at most
+    :data:`MAX_WORKERS_PER_CORE` × the cores (each worker is a process with an env)."""
+    if workers is None:
+        return
+    if workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {workers}")
+    limit = MAX_WORKERS_PER_CORE * default_workers()
+    if backend == "local" and workers > limit:
+        raise ValueError(
+            f"--workers {workers} is more than {MAX_WORKERS_PER_CORE} x the "
+            f"{default_workers()} core(s) of this machine (at most {limit}); each worker is "
+            "a process running one episode"
+        )
+
+
+def make_results_folder(out: Path) -> None:
+    """Create ``out`` and its parents; a path that cannot be a folder is a
+    :class:`ResultsError` (bad input), any other ``OSError`` (read-only, no space) propagates."""
+    if out.exists() and not out.is_dir():
+        raise ResultsError(f"--out {out} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise ResultsError(f"--out {out}: a parent of this path is a file, not a folder") from None
+
+
+def _run_locked(
+    config: ExperimentConfig,
+    specs: list[EpisodeSpec],
+    text: str,
+    out: Path,
+    workers: int | None,
+    backend: str,
+    address: str | None,
+    resume: bool,
+    retry_errors: bool,
+    progress: bool,
+    episode_fn: EpisodeFn,
+    t_start: float,
+) -> RunReport:
+    """The run proper, in a folder this process holds the lock of."""
     columns = columns_for(config.grid)
     done_ids, repaired = _existing(out, columns, resume, retry_errors)
     if repaired:
@@ -326,7 +405,7 @@ def run_experiment(
     todo = [s for s in specs if s.episode_id not in done_ids]
     already = len(specs) - len(todo)
 
-    (out / "experiment.yaml").write_text(text, encoding="utf-8")
+    write_text_atomic(out / "experiment.yaml", text)
     meta = _meta(out, config, text, columns, [s.episode_id for s in specs])
     run_entry: dict[str, Any] = {
         "started": _now(),
@@ -375,11 +454,8 @@ def run_experiment(
         run_entry.update(
             ran=report.ran, failed=report.failed, finished=_now(), interrupted=report.interrupted
         )
-        _write_json(out / "meta.json", meta)
-
-    if finish:
-        finish_results(out, config, specs, progress)
-    report.wall_time_s = time.perf_counter() - t_start
+        with contextlib.suppress(OSError):  # e.g. a full disk: do not hide the first error
+            _write_json(out / "meta.json", meta)
     return report
 
 

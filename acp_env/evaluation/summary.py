@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -274,7 +275,14 @@ def _markdown(groups: Sequence[Group], grid: Sequence[str], title: str) -> str:
 def write_summary(out_dir: Path | str) -> tuple[Path, Path]:
     """Write ``summary.csv`` and ``summary.md`` from ``out_dir/episodes.csv``; return the paths."""
     out = Path(out_dir)
-    header, rows = experiment_rows(out)
+    duplicates: list[str] = []
+    header, rows = experiment_rows(out, duplicates)
+    if duplicates:
+        print(
+            f"acp: {out / 'episodes.csv'} holds {len(duplicates)} episode id(s) more than "
+            f"once (e.g. {duplicates[0]}); the summary counts the last row of each",
+            file=sys.stderr,
+        )
     grid = parameter_columns(header, rows)
     groups = group_rows(rows, grid)
     head, table = summary_table(groups, grid)
@@ -284,7 +292,13 @@ def write_summary(out_dir: Path | str) -> tuple[Path, Path]:
         writer.writerow(head)
         writer.writerows([format_cell(v) for v in line] for line in table)
     title = _title(out)
-    md_path.write_text(_markdown(groups, grid, title), encoding="utf-8")
+    text = _markdown(groups, grid, title)
+    if duplicates:
+        text += (
+            f"\n{len(duplicates)} episode id(s) appear more than once in episodes.csv; "
+            "each is counted once (its last row).\n"
+        )
+    md_path.write_text(text, encoding="utf-8")
     return csv_path, md_path
 
 

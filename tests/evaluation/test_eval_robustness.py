@@ -1,0 +1,212 @@
+"""``acp eval`` under misuse (issue 12): one run per folder, filesystem faults, bad values,
+unreachable backends. Every case is one clean message and a documented exit status."""
+
+from __future__ import annotations
+
+import csv
+import errno
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from test_eval_runner import quick_experiment
+
+from acp_env.cli import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, main
+from acp_env.evaluation.results import LOCK_FILE, FolderBusy, lock_folder, read_raw
+from acp_env.evaluation.runner import run_experiment
+
+
+def _data_rows(path: Path) -> int:
+    return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
+
+
+def test_a_second_run_on_a_locked_folder_is_refused_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    out = tmp_path / "run"
+    out.mkdir()
+    with lock_folder(out):
+        assert main(["eval", "smoke", "--out", str(out), "--no-progress"]) == EXIT_BAD_INPUT
+        err = capsys.readouterr().err
+        assert "in use by another acp eval run" in err and f"pid {os.getpid()}" in err
+        with pytest.raises(FolderBusy):
+            run_experiment(quick_experiment(1), out, resume=True, progress=False)
+    assert sorted(p.name for p in out.iterdir()) == [LOCK_FILE]  # no row, no meta
+    # the lock went with the holder: the folder is usable again
+    report = run_experiment(quick_experiment(2, max_time=1.0), out, workers=1, progress=False)
+    assert report.ran == 2
+
+
+def test_two_concurrent_runs_on_one_folder_never_duplicate_a_row(tmp_path: Path) -> None:
+    """The issue's repro: a second ``acp eval`` (even with --resume --retry-errors) on the
+    folder a running one writes to is refused while it runs; every id stays unique."""
+    exp = tmp_path / "exp.yaml"
+    exp.write_text(json.dumps(quick_experiment(24, max_time=40.0)))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "acp_env.cli", "eval", str(exp), "--out", str(out)]
+    first = subprocess.Popen(
+        [*cmd, "--workers", "1", "--no-progress", "--no-plots"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while _data_rows(out / "episodes.csv") < 1 and first.poll() is None:
+            assert time.monotonic() < deadline, "the first run wrote no row"
+            time.sleep(0.05)
+        second = subprocess.run(
+            [*cmd, "--workers", "1", "--no-progress", "--resume", "--retry-errors"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert first.poll() is None, "the first run ended too soon for this test"
+        assert second.returncode == EXIT_BAD_INPUT
+        assert "in use by another acp eval run" in second.stderr
+        assert "Traceback" not in second.stderr
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.communicate(timeout=60)
+    ids = [r["episode_id"] for r in read_raw(out / "episodes.csv")[1]]
+    assert ids and len(ids) == len(set(ids))
+
+
+def test_the_summary_counts_each_episode_id_once_and_reports_repeats(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    out = tmp_path / "run"
+    run_experiment(quick_experiment(3, max_time=1.0), out, workers=1, progress=False)
+    lines = (out / "episodes.csv").read_text().splitlines(keepends=True)
+    (out / "episodes.csv").write_text("".join(lines + lines[1:]))  # every row twice
+    capsys.readouterr()
+    assert main(["plot", str(out)]) == 0
+    assert "3 episode id(s) more than once" in capsys.readouterr().err
+    with (out / "summary.csv").open() as f:
+        (line,) = list(csv.DictReader(f))
+    assert line["n"] == "3"
+    assert "appear more than once" in (out / "summary.md").read_text()
+
+
+# ---------------------------------------------------------------------- filesystem faults
+
+
+def _quick_file(tmp_path: Path) -> str:
+    path = tmp_path / "quick.yaml"
+    path.write_text(json.dumps(quick_experiment(2, max_time=1.0)))
+    return str(path)
+
+
+@pytest.mark.parametrize("where", ["a file", "under a file", "/dev/null"])
+def test_an_out_that_cannot_be_a_folder_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture, where: str
+) -> None:
+    file = tmp_path / "file.txt"
+    file.write_text("not a folder")
+    out = {"a file": file, "under a file": file / "sub", "/dev/null": Path("/dev/null")}[where]
+    code = main(["eval", _quick_file(tmp_path), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == EXIT_BAD_INPUT, err
+    assert "Traceback" not in err and str(out) in err
+    assert file.read_text() == "not a folder"
+
+
+def test_acp_plot_on_a_file_is_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    file = tmp_path / "episodes.csv"
+    file.write_text("episode_id\n")
+    assert main(["plot", str(file)]) == EXIT_BAD_INPUT
+    assert "is not a results folder (it is a file)" in capsys.readouterr().err
+
+
+def _no_space(*args: object, **kwargs: object) -> None:
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "episodes.csv")
+
+
+def test_a_full_disk_is_an_environment_failure_and_leaves_no_tmp_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    from acp_env.evaluation import results
+
+    out = tmp_path / "run"
+    monkeypatch.setattr(results.EpisodeLog, "write", _no_space)
+    code = main(["eval", _quick_file(tmp_path), "--out", str(out), "--workers", "1", "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == EXIT_ENVIRONMENT, err
+    assert "No space left on device" in err and "Traceback" not in err
+    assert not list(out.glob("*.tmp")) and (out / "meta.json").is_file()
+
+
+def test_a_write_that_fails_halfway_removes_its_tmp_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from acp_env.evaluation import runner
+
+    original = Path.write_text
+
+    def half_then_full(self: Path, data: str, *args: object, **kwargs: object) -> int:
+        original(self, data[: len(data) // 2], encoding="utf-8")
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
+
+    monkeypatch.setattr(Path, "write_text", half_then_full)
+    with pytest.raises(OSError, match="No space"):
+        runner.write_text_atomic(tmp_path / "meta.json", "{}" * 100)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_read_only_folder_is_an_environment_failure(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    def read_only(self: Path, *args: object, **kwargs: object) -> None:
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(self))
+
+    monkeypatch.setattr(Path, "mkdir", read_only)
+    code = main(["eval", _quick_file(tmp_path), "--out", str(tmp_path / "ro"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == EXIT_ENVIRONMENT
+    assert "Read-only file system" in err and "ro" in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------------- backends, values
+
+
+def test_an_unreachable_ray_address_fails_fast_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    pytest.importorskip("ray")
+    out = tmp_path / "run"
+    argv = ["eval", _quick_file(tmp_path), "--out", str(out), "--no-progress"]
+    code = main([*argv, "--backend", "ray", "--address", "127.0.0.1:1"])
+    err = capsys.readouterr().err
+    assert code == EXIT_ENVIRONMENT
+    assert "cannot reach the Ray cluster at --address 127.0.0.1:1" in err
+    assert not (out / "episodes.csv").exists() and not (out / "meta.json").exists()
+    # and a plain rerun is not blocked by anything the failed one left
+    assert main([*argv, "--workers", "1", "--no-plots"]) == 0
+
+
+def test_too_many_workers_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    code = main(["eval", _quick_file(tmp_path), "--out", str(tmp_path / "r"), "--workers", "1000"])
+    assert code == EXIT_BAD_INPUT
+    assert "--workers 1000 is more than" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["render", "two_rooms", "--set", "robots.count=@x"],
+        ["demo", "--no-gif", "--set", "description=[unclosed"],
+        ["demo", "--no-gif", "--option", "horizon={"],
+    ],
+    ids=["at-sign", "unclosed-list", "option"],
+)
+def test_set_and_option_values_that_are_not_yaml_are_bad_input(
+    argv: list[str], capsys: pytest.CaptureFixture
+) -> None:
+    assert main(argv) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "the value is not valid YAML" in err and "Traceback" not in err
