@@ -28,6 +28,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 __all__ = [
+    "MAX_SUBSTEPS",
     "CoordinationConfig",
     "DoorConfig",
     "EpisodeConfig",
@@ -46,6 +47,7 @@ __all__ = [
     "format_validation_error",
     "list_scenarios",
     "load_scenario",
+    "physics_substeps",
     "read_config_file",
     "safe_load_yaml",
 ]
@@ -170,10 +172,40 @@ class CoordinationConfig(_Frozen):
         return self
 
 
+MAX_SUBSTEPS = 3000
+"""The most physics sub-steps per env step :func:`physics_substeps` may choose; a scenario that
+would need more is refused, naming the fields."""
+
+
+def physics_substeps(
+    requested: int, max_speed: float, dt: float, radius: float, wall_thickness: float
+) -> int:
+    """Sub-steps per env step: ``requested`` or more, so that a robot at its top speed
+    (``√2 · max_speed`` [m/s]: x and y commands are clipped separately) covers at most
+    ``min(radius, wall_thickness) / 2`` [m] in one sub-step of ``dt`` [s]. A contact is found
+    only once shapes overlap, so a robot sinks into a wall by up to one sub-step of travel
+    before it is pushed back: this keeps its centre out of every wall (and robot-only barrier).
+
+    Raises ``ValueError`` naming the fields when that takes more than :data:`MAX_SUBSTEPS`.
+    """
+    step_m = 0.5 * min(radius, wall_thickness)
+    travel_m = math.sqrt(2.0) * max_speed * dt
+    needed = math.ceil(travel_m / step_m * (1.0 - 1e-9))
+    if needed > MAX_SUBSTEPS:
+        raise ValueError(
+            f"robots.max_speed = {max_speed} m/s over episode.dt = {dt} s moves a robot up to "
+            f"{travel_m:.3g} m per env step, which needs {needed} physics sub-steps to keep it "
+            f"out of walls (one may cover min(robots.radius, map.wall_thickness) / 2 = "
+            f"{step_m:.3g} m); at most {MAX_SUBSTEPS}: lower robots.max_speed or episode.dt, "
+            "or give the robots a larger robots.radius"
+        )
+    return max(requested, needed)
+
+
 class EpisodeConfig(_Frozen):
     mode: Literal["clear", "find", "track"] = "clear"
     dt: float = Field(default=0.2, gt=0.0, le=5.0)  # env step = PF period [s]
-    physics_substeps: int = Field(default=4, ge=1, le=100)
+    physics_substeps: int = Field(default=4, ge=1, le=100)  # the fewest; see physics_substeps()
     max_time: float = Field(default=600.0, gt=0.0, le=1e6)  # truncation [s]
     clear_threshold: float = Field(
         default=0.01, gt=0.0, lt=1.0
@@ -223,6 +255,13 @@ class ScenarioConfig(_Frozen):
                 raise ValueError(
                     f"target.start_rooms: unknown room '{name}', rooms are {sorted(rooms)}"
                 )
+        physics_substeps(
+            self.episode.physics_substeps,
+            self.robots.max_speed,
+            self.episode.dt,
+            self.robots.radius,
+            self.map.wall_thickness,
+        )
         r = self.robots.radius
         accessible = [room for room in self.map.rooms if room.accessible]
         starts = self.robots.starts[: self.robots.count]

@@ -4,7 +4,17 @@ Robots are dynamic circles pulled towards a velocity command by force-limited jo
 kinematic control body (pymunk's "tank" pattern): a pivot joint with ``max_bias = 0`` acts as a
 drive that matches velocities with at most ``max_force``, a gear joint turns the robot to its
 heading. Walls push back through the contact solver, so a robot never tunnels through a wall, as
-it would if ``body.velocity`` were overwritten. Each env step runs a fixed number of sub-steps.
+it would if ``body.velocity`` were overwritten.
+
+Sub-steps. A contact is only found once shapes overlap, and a circle whose centre has crossed
+the middle of a wall is pushed out on the far side. Each env step therefore runs at least
+``episode.physics_substeps`` sub-steps, and as many more as keep a robot at full speed from
+moving more than ``min(radius, wall_thickness) / 2`` in one
+(:func:`acp_env.config.physics_substeps`), so that a robot's centre never reaches a wall; the
+drive's force is capped so that it cannot overpower a wall (:func:`drive_force_limit`). The
+scenario validator refuses combinations that would need more than :data:`MAX_SUBSTEPS`. Should
+a robot still leave the region robots may be in, the step raises :class:`PhysicsError`, naming
+it; positions are never clipped back.
 
 Contact events (begin of contact) are counted per robot: robot–robot and robot–wall (walls and
 the robot-only barriers at the doors of inaccessible rooms).
@@ -18,10 +28,10 @@ import numpy as np
 import pymunk
 from numpy.typing import NDArray
 
-from acp_env.config import RobotsConfig
+from acp_env.config import MAX_SUBSTEPS, RobotsConfig, physics_substeps
 from acp_env.maps import FloorPlan, Rect
 
-__all__ = ["World"]
+__all__ = ["MAX_SUBSTEPS", "PhysicsError", "World", "drive_force_limit", "physics_substeps"]
 
 ROBOT, WALL = 1, 2  # pymunk collision types
 TURN_RATE = 6.0  # [rad/s] gear joint correction speed towards the commanded heading
@@ -39,6 +49,29 @@ def _on_robot_wall(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -
             world.robot_wall_events[shape.robot_index] += 1
 
 
+class PhysicsError(RuntimeError):
+    """A robot left the region robots may be in: a physics bug, never a silent clip."""
+
+
+DRIVE_BUDGET = 4.0  # the drive's impulse per sub-step is at most this x mass x max_speed
+
+
+def drive_force_limit(max_force: float, mass: float, max_speed: float, h: float) -> float:
+    """The drive's force limit [N]: ``max_force``, but at most ``DRIVE_BUDGET · m · v / h``,
+    enough to change the velocity by ``4 v`` in one sub-step of ``h`` [s] (a command changes
+    it by at most ``2√2 v``: x and y are clipped separately).
+
+    pymunk solves the drive after the contacts in each solver iteration, so a drive with a
+    budget to spare re-applies its full command after every contact has stopped the robot and
+    pushes it into the wall by ``v h`` per sub-step (robots sank through walls with
+    ``max_force = 1e5 N`` or a light ``mass``). With a budget of a few ``m v`` the drive spends
+    it in the first iterations and the contacts have the last word. The cap changes nothing
+    else: a drive that strong reaches any command within one sub-step either way, and no
+    shipped scenario reaches it.
+    """
+    return min(max_force, DRIVE_BUDGET * mass * max_speed / h)
+
+
 def _box(body: pymunk.Body, r: Rect) -> pymunk.Poly:
     return pymunk.Poly(body, [(r.x0, r.y0), (r.x1, r.y0), (r.x1, r.y1), (r.x0, r.y1)])
 
@@ -53,11 +86,16 @@ class World:
         dt: float,
         substeps: int,
     ) -> None:
+        """``substeps``: the fewest pymunk steps per env step (:func:`physics_substeps` may
+        run more)."""
         self.n_robots = robots.count
         self.radius = robots.radius  # [m]
         self.max_speed = robots.max_speed  # [m/s]
         self.dt = dt  # env step [s]
-        self.substeps = substeps
+        self.substeps = physics_substeps(
+            substeps, robots.max_speed, dt, robots.radius, floorplan.wall_thickness
+        )
+        self.floorplan = floorplan
         self.space = space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.collision_slop = COLLISION_SLOP
@@ -69,6 +107,9 @@ class World:
             space.add(wall)
         self.bodies: list[pymunk.Body] = []
         self.controls: list[pymunk.Body] = []
+        drive_force = drive_force_limit(
+            robots.max_force, robots.mass, robots.max_speed, self.dt / self.substeps
+        )
         moment = pymunk.moment_for_circle(robots.mass, 0.0, robots.radius)
         for i, (x, y) in enumerate(robots.starts[: robots.count]):
             body = pymunk.Body(robots.mass, moment)
@@ -82,7 +123,7 @@ class World:
             control.position = (x, y)
             pivot = pymunk.PivotJoint(control, body, (0.0, 0.0), (0.0, 0.0))
             pivot.max_bias = 0.0  # no positional correction: a pure velocity drive
-            pivot.max_force = robots.max_force
+            pivot.max_force = drive_force
             gear = pymunk.GearJoint(control, body, 0.0, 1.0)
             gear.error_bias = 0.0
             gear.max_bias = TURN_RATE
@@ -105,6 +146,19 @@ class World:
         self.velocities = np.array([b.velocity for b in bodies], dtype=np.float64)
         self.headings = np.array([b.angle for b in bodies], dtype=np.float64)
 
+    def _check_inside(self) -> None:
+        """Raise :class:`PhysicsError` if a robot's centre is outside the accessible region."""
+        out = ~self.floorplan.is_accessible(self.positions)
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            x, y = self.positions[i]
+            raise PhysicsError(
+                f"robot_{i} left the accessible region: it is at ({x:.3f}, {y:.3f}) m after "
+                f"{self.substeps} physics sub-steps of {self.dt / self.substeps:.3g} s "
+                f"(max_speed {self.max_speed} m/s, radius {self.radius} m); please report "
+                "this scenario"
+            )
+
     def step(self, velocities: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Drive every robot at ``velocities`` (m, 2) [m/s] for one env step.
 
@@ -125,4 +179,5 @@ class World:
         for _ in range(self.substeps):
             self.space.step(h)
         self._read_bodies()
+        self._check_inside()
         return self.robot_robot_events.copy(), self.robot_wall_events.copy()

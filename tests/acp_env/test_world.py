@@ -152,3 +152,80 @@ def test_barriers_keep_robots_out_of_inaccessible_rooms(small_floorplan: FloorPl
     assert world.positions[0, 1] <= 3.0 - world.radius + COLLISION_SLOP + 1e-3
     assert world.positions[0, 1] >= 3.0 - world.radius - COLLISION_SLOP - 1e-3
     assert rw_total >= 1  # the barrier counts as a wall
+
+
+# ------------------------------------------------------------------ issue 12: no tunnelling
+
+
+def _drive(overrides: dict[str, object], command: list[float], steps: int) -> None:
+    """Drive every robot at ``command`` for ``steps`` env steps; the world raises on escape."""
+    env = acp_env.parallel_env(
+        "two_rooms", **{"filter.n_particles": 20, "episode.max_time": 1e6, **overrides}
+    )
+    env.reset(seed=0)
+    fp = env.floorplan
+    for _ in range(steps):
+        env.step({a: np.array(command, dtype=np.float32) for a in env.agents})
+        assert fp.is_accessible(env.robot_positions).all(), env.robot_positions
+
+
+@pytest.mark.parametrize(
+    ("overrides", "command"),
+    [
+        ({"robots.count": 1, "episode.dt": 5.0}, [1.0, 0.0]),  # reached x = 29.5 (map: 22.6)
+        ({"robots.max_speed": 10.0, "robots.max_force": 1e5}, [-1.0, 0.0]),  # left at x = -138
+        ({"robots.radius": 0.05, "robots.max_speed": 10.0}, [0.0, -1.0]),  # out through y
+        ({"robots.radius": 0.05, "robots.max_speed": 10.0, "robots.mass": 0.001}, [1.0, 1.0]),
+    ],
+    ids=["long-dt", "strong-drive", "small-fast", "light"],
+)
+def test_the_issue_12_settings_keep_robots_inside(
+    overrides: dict[str, object], command: list[float]
+) -> None:
+    _drive(overrides, command, 40)
+
+
+def test_robots_stay_behind_robot_only_barriers_at_any_accepted_drive() -> None:
+    env = acp_env.parallel_env(
+        "hospital",
+        **{
+            "filter.n_particles": 20,
+            "robots.max_speed": 10.0,
+            "robots.max_force": 1e5,
+            "robots.mass": 0.01,
+            "robots.radius": 0.05,
+        },
+    )
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    for k in range(150):
+        if k % 5 == 0:
+            actions = {a: np.sign(rng.uniform(-1, 1, 2)).astype(np.float32) for a in env.agents}
+        env.step(actions)
+        if not env.agents:
+            break
+        assert env.floorplan.is_accessible(env.robot_positions).all()
+
+
+def test_substeps_keep_one_sub_step_shorter_than_what_lets_a_robot_through() -> None:
+    from acp_env.config import ScenarioError, load_scenario
+    from acp_env.world import MAX_SUBSTEPS, physics_substeps
+
+    assert physics_substeps(4, 2.0, 0.2, 0.3, 0.3) == 4  # the shipped scenarios keep theirs
+    n = physics_substeps(1, 10.0, 5.0, 0.05, 0.3)  # the extremes the validator accepts
+    assert math.sqrt(2) * 10.0 * 5.0 / n <= 0.05 / 2 and n <= MAX_SUBSTEPS
+    extreme = {"robots.max_speed": 10.0, "episode.dt": 5.0, "robots.radius": 0.05}
+    assert load_scenario("two_rooms", overrides=extreme).robots.radius == 0.05
+    with pytest.raises(ValueError, match=r"robots.max_speed.*episode.dt.*robots.radius"):
+        physics_substeps(1, 100.0, 5.0, 0.05, 0.3)
+    with pytest.raises(ScenarioError, match=r"robots.radius"):
+        load_scenario("two_rooms", overrides={**extreme, "robots.radius": 0.01})
+
+
+def test_a_robot_that_escapes_raises_instead_of_being_clipped(small_floorplan: FloorPlan) -> None:
+    from acp_env.world import PhysicsError
+
+    world = world_on(small_floorplan, [[1.0, 1.0]])
+    world.bodies[0].position = (-5.0, -5.0)  # what a physics bug would do
+    with pytest.raises(PhysicsError, match=r"robot_0 left the accessible region"):
+        world.step(np.zeros((1, 2)))
