@@ -25,9 +25,19 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, get_args, get_origin
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 __all__ = [
+    "MAX_GRID_CELLS",
+    "MAX_RASTER_CELLS",
     "MAX_SUBSTEPS",
     "CoordinationConfig",
     "DoorConfig",
@@ -48,8 +58,10 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "physics_substeps",
+    "raster_shape",
     "read_config_file",
     "safe_load_yaml",
+    "validate_scenario",
 ]
 
 
@@ -57,8 +69,39 @@ class ScenarioError(ValueError):
     """A scenario (or override) is invalid; the message names each bad field and what it expects."""
 
 
+def _numbers_only(annotation: Any, value: Any, where: str) -> None:
+    """Refuse what pydantic's lax mode would coerce into a number: ``true`` for a count,
+    ``"3"`` for 3, ``2.5`` for an integer; recurses into tuples and lists of numbers."""
+    origin = get_origin(annotation)
+    if origin in (tuple, list) and isinstance(value, list | tuple):
+        args = [a for a in get_args(annotation) if a is not Ellipsis]
+        for k, item in enumerate(value):
+            if args:
+                _numbers_only(args[min(k, len(args) - 1)], item, f"{where}item {k}: ")
+        return
+    if origin is Annotated:
+        _numbers_only(get_args(annotation)[0], value, where)
+        return
+    if annotation is int and (isinstance(value, bool) or not isinstance(value, int)):
+        raise ValueError(
+            f"{where}expected an integer, got {type(value).__name__} {short_repr(value)}"
+        )
+    if annotation is float and (isinstance(value, bool) or not isinstance(value, int | float)):
+        raise ValueError(
+            f"{where}expected a number, got {type(value).__name__} {short_repr(value)}"
+        )
+
+
 class _Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _strict_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        """Numeric fields take numbers only (YAML ``true`` or ``"3"`` are errors, not 1 and 3)."""
+        if info.field_name is not None:
+            _numbers_only(cls.model_fields[info.field_name].annotation, value, "")
+        return value
 
 
 Metres = Annotated[float, Field(allow_inf_nan=False)]
@@ -97,6 +140,20 @@ class DoorConfig(_Frozen):
     width: float = Field(default=1.0, ge=0.4, le=10.0)
 
 
+MAX_RASTER_CELLS = 4_000_000
+"""The most cells of the map raster (``map.cell_size``; the hospital's is 405 x 1812 = 0.73 M):
+a 100 x 100 m floor at 5 cm. Every cell costs about 20 bytes in every env (plus the planners'
+rasters), so this keeps one env of a large real floor under ~100 MB."""
+MAX_GRID_CELLS = 1_000_000
+"""The most cells of the belief raster of the observation (``observation.cell``; float32 per
+robot per step) and of the histogram of the spatial entropy (``reward.entropy_cell``)."""
+
+
+def raster_shape(extent_x: float, extent_y: float, cell: float) -> tuple[int, int]:
+    """(rows, cols) of a raster of ``cell`` [m] over ``extent_x`` x ``extent_y`` [m]."""
+    return math.ceil(extent_y / cell), math.ceil(extent_x / cell)
+
+
 class MapConfig(_Frozen):
     rooms: list[RoomConfig] = Field(min_length=1)
     doors: list[DoorConfig] = Field(default_factory=list)
@@ -115,7 +172,34 @@ class MapConfig(_Frozen):
                     raise ValueError(f"doors[{k}].rooms: unknown room '{name}', rooms are {names}")
             if door.rooms[0] == door.rooms[1]:
                 raise ValueError(f"doors[{k}].rooms: a door joins two different rooms")
+            for j, other in enumerate(self.doors[:k]):
+                if set(other.rooms) == set(door.rooms) and (
+                    abs(other.at - door.at) < 0.5 * (other.width + door.width)
+                ):
+                    raise ValueError(
+                        f"doors[{k}] overlaps doors[{j}]: both join {sorted(door.rooms)} at "
+                        f"{door.at} and {other.at} (widths {door.width}, {other.width}); "
+                        "merge them into one door or move one"
+                    )
+        rows, cols = raster_shape(*self.extent, self.cell_size)
+        if rows * cols > MAX_RASTER_CELLS:
+            raise ValueError(
+                f"the map raster would have {rows} x {cols} = {rows * cols:,} cells "
+                f"({self.extent[0]:.4g} x {self.extent[1]:.4g} m of rooms and walls at "
+                f"cell_size {self.cell_size} m); at most {MAX_RASTER_CELLS:,}: use a larger "
+                "map.cell_size or a smaller map"
+            )
         return self
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """Width and height [m] of the rooms and their walls: what the rasters cover."""
+        t = self.wall_thickness
+        x0 = min(r.x[0] for r in self.rooms) - t
+        x1 = max(r.x[1] for r in self.rooms) + t
+        y0 = min(r.y[0] for r in self.rooms) - t
+        y1 = max(r.y[1] for r in self.rooms) + t
+        return x1 - x0, y1 - y0
 
 
 class RobotsConfig(_Frozen):
@@ -180,16 +264,17 @@ would need more is refused, naming the fields."""
 def physics_substeps(
     requested: int, max_speed: float, dt: float, radius: float, wall_thickness: float
 ) -> int:
-    """Sub-steps per env step: ``requested`` or more, so that a robot at its top speed
-    (``√2 · max_speed`` [m/s]: x and y commands are clipped separately) covers at most
-    ``min(radius, wall_thickness) / 2`` [m] in one sub-step of ``dt`` [s]. A contact is found
-    only once shapes overlap, so a robot sinks into a wall by up to one sub-step of travel
-    before it is pushed back: this keeps its centre out of every wall (and robot-only barrier).
+    """Sub-steps per env step: ``requested`` or more, so that a robot at ``max_speed`` [m/s]
+    (the env scales commands to at most that speed, and robots push one another no faster)
+    covers at most ``min(radius, wall_thickness) / 2`` [m] in one sub-step of ``dt`` [s]. A
+    contact is found only once shapes overlap, so a robot sinks into a wall by up to one
+    sub-step of travel before it is pushed back: this keeps its centre out of every wall (and
+    robot-only barrier).
 
     Raises ``ValueError`` naming the fields when that takes more than :data:`MAX_SUBSTEPS`.
     """
     step_m = 0.5 * min(radius, wall_thickness)
-    travel_m = math.sqrt(2.0) * max_speed * dt
+    travel_m = max_speed * dt
     needed = math.ceil(travel_m / step_m * (1.0 - 1e-9))
     if needed > MAX_SUBSTEPS:
         raise ValueError(
@@ -254,6 +339,17 @@ class ScenarioConfig(_Frozen):
             if name not in rooms:
                 raise ValueError(
                     f"target.start_rooms: unknown room '{name}', rooms are {sorted(rooms)}"
+                )
+        for field, cell in (
+            ("observation.cell", self.observation.cell),
+            ("reward.entropy_cell", self.reward.entropy_cell),
+        ):
+            rows, cols = raster_shape(*self.map.extent, cell)
+            if rows * cols > MAX_GRID_CELLS:
+                raise ValueError(
+                    f"{field} = {cell} m makes a {rows} x {cols} = {rows * cols:,} cell grid "
+                    f"over the {self.map.extent[0]:.4g} x {self.map.extent[1]:.4g} m map; at "
+                    f"most {MAX_GRID_CELLS:,}: use a larger {field}"
                 )
         physics_substeps(
             self.episode.physics_substeps,
@@ -501,6 +597,14 @@ def load_scenario(
     else:
         path, _, data = read_config_file(scenario, "scenarios", "scenario", ScenarioError)
         label = f"scenario '{data.get('name', path.stem)}'"
+    return validate_scenario(data, overrides, label)
+
+
+def validate_scenario(
+    data: Mapping[str, Any], overrides: Mapping[str, Any] | None = None, label: str = "scenario"
+) -> ScenarioConfig:
+    """Validate raw scenario data (as read from a file) with dotted ``overrides`` applied;
+    :class:`ScenarioError` messages start with ``label``."""
     raw = apply_overrides(data, overrides)
     try:
         return ScenarioConfig.model_validate(raw)

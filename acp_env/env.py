@@ -307,13 +307,13 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             )
         v = np.zeros((self.n_robots, 2))
         for agent, action in actions.items():
-            try:
-                a = np.asarray(action, dtype=np.float64)
-            except (TypeError, ValueError):
+            raw = np.asarray(action)
+            if raw.dtype.kind not in "iuf":  # no numeric strings, booleans, complex numbers
                 raise ValueError(
                     f"action of {agent} must be two numbers (vx, vy as fractions of "
-                    f"max_speed), got {action!r}"
-                ) from None
+                    f"max_speed; real, not text, booleans or complex), got {action!r}"
+                )
+            a = raw.astype(np.float64)
             if a.shape != (2,):
                 raise ValueError(
                     f"action of {agent} must have shape (2,) (vx, vy as fractions "

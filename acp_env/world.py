@@ -59,7 +59,7 @@ DRIVE_BUDGET = 4.0  # the drive's impulse per sub-step is at most this x mass x 
 def drive_force_limit(max_force: float, mass: float, max_speed: float, h: float) -> float:
     """The drive's force limit [N]: ``max_force``, but at most ``DRIVE_BUDGET · m · v / h``,
     enough to change the velocity by ``4 v`` in one sub-step of ``h`` [s] (a command changes
-    it by at most ``2√2 v``: x and y are clipped separately).
+    it by at most ``2 v``).
 
     pymunk solves the drive after the contacts in each solver iteration, so a drive with a
     budget to spare re-applies its full command after every contact has stopped the robot and

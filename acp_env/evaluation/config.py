@@ -36,6 +36,11 @@ The full schema (every other key has the default shown)::
       time_s: 20.0                   # [s] of simulated time at which to draw
       params: {}                     # grid values to use; default each grid key's first value
 
+**Size.** An experiment has at most :data:`MAX_EPISODES` episodes (scenarios × modes × grid
+points × methods × seeds) and :data:`MAX_SCENARIO_VARIANTS` distinct scenario variants (each is
+validated before anything runs); the counts are multiplied out before anything is expanded, so
+an oversized grid is one clear error, not a MemoryError.
+
 **Grid keys.** A key is a *scenario override* when it is dotted and its first part names a
 scenario block (``map``, ``robots``, ``target``, ``sensor``, ``filter``, ``coordination``,
 ``episode``, ``reward``, ``observation``), e.g. ``robots.count`` or ``sensor.fn``; a key without
@@ -49,6 +54,7 @@ Every error names the field path (``methods[1].label: ...``), as scenario errors
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal, NamedTuple
@@ -67,6 +73,8 @@ from pydantic import (
 from acp_env.config import ScenarioConfig, format_validation_error, read_config_file
 
 __all__ = [
+    "MAX_EPISODES",
+    "MAX_SCENARIO_VARIANTS",
     "SCENARIO_BLOCKS",
     "EpisodeSettings",
     "ExperimentConfig",
@@ -110,6 +118,12 @@ TAIL_COLUMNS: tuple[str, ...] = ("message", "overrides", "options", "extra_metri
 
 RESERVED_COLUMNS: frozenset[str] = (frozenset(SPEC_COLUMNS) - {"horizon"}) | frozenset(TAIL_COLUMNS)
 """Column names a grid key may not take (``horizon`` may: its column is the method option)."""
+
+
+MAX_EPISODES = 100_000
+"""The most episodes one experiment may have (split a larger study into several)."""
+MAX_SCENARIO_VARIANTS = 10_000
+"""The most scenario variants (scenarios × modes × scenario-grid points) of one experiment."""
 
 
 class ExperimentError(ValueError):
@@ -295,6 +309,7 @@ class ExperimentConfig(_Frozen):
                     )
         if "episode.mode" in self.grid and self.episode.mode is not None:
             raise ValueError("episode.mode is set both in episode.mode and in grid; use one")
+        self._check_size()
         snap = self.snapshot
         if snap.scenario is not None and snap.scenario not in [s.key for s in self.scenarios]:
             raise ValueError(
@@ -312,6 +327,30 @@ class ExperimentConfig(_Frozen):
                 f"snapshot.params: {unknown} are not grid keys (grid keys: {sorted(self.grid)})"
             )
         return self
+
+    def _check_size(self) -> None:
+        """Refuse an experiment above :data:`MAX_EPISODES` / :data:`MAX_SCENARIO_VARIANTS`
+        from the counts alone (nothing is expanded)."""
+        modes = len(self.episode.modes or [None])
+        scenario_points = math.prod(len(v) for v in self.scenario_grid.values())
+        method_points = math.prod(len(v) for v in self.method_grid.values())
+        variants = len(self.scenarios) * modes * scenario_points
+        n_seeds = self.seeds if isinstance(self.seeds, int) else len(self.seeds)
+        episodes = variants * method_points * len(self.methods) * n_seeds
+        sizes = " x ".join(f"{len(v)} ({k})" for k, v in self.grid.items()) or "no grid"
+        if variants > MAX_SCENARIO_VARIANTS:
+            raise ValueError(
+                f"the experiment has {variants:,} scenario variants ({len(self.scenarios)} "
+                f"scenario(s) x {modes} mode(s) x grid {sizes}); at most "
+                f"{MAX_SCENARIO_VARIANTS:,}: split it into several experiments"
+            )
+        if episodes > MAX_EPISODES:
+            raise ValueError(
+                f"the experiment has {episodes:,} episodes ({variants:,} scenario variant(s) "
+                f"x {method_points * len(self.methods):,} method setting(s) x {n_seeds} "
+                f"seed(s); grid {sizes}); at most {MAX_EPISODES:,}: split it into several "
+                "experiments"
+            )
 
 
 def _hashable(value: Any) -> str:

@@ -19,11 +19,18 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from acp_env.config import ScenarioConfig, ScenarioError, load_scenario
+from acp_env.config import (
+    ScenarioConfig,
+    ScenarioError,
+    load_scenario,
+    read_config_file,
+    validate_scenario,
+)
 from acp_env.evaluation.config import ExperimentConfig, ExperimentError, MethodEntry, ScenarioEntry
 
 __all__ = [
@@ -93,11 +100,27 @@ def scenario_source(entry: ScenarioEntry, base_dir: Path) -> str | Path:
 
 
 def resolve_scenario(
-    entry: ScenarioEntry, overrides: dict[str, Any], base_dir: Path, where: str
+    entry: ScenarioEntry,
+    overrides: dict[str, Any],
+    base_dir: Path,
+    where: str,
+    cache: dict[str, tuple[Mapping[str, Any], str]] | None = None,
 ) -> ScenarioConfig:
-    """Load ``entry`` with ``overrides``; a bad field becomes an :class:`ExperimentError`."""
+    """Load ``entry`` with ``overrides``; a bad field becomes an :class:`ExperimentError`.
+
+    ``cache`` (one per expansion) keeps each scenario file's parsed data, so the file is read
+    and parsed once however many grid points vary it.
+    """
+    source = scenario_source(entry, base_dir)
     try:
-        return load_scenario(scenario_source(entry, base_dir), overrides=overrides)
+        if cache is None:
+            return load_scenario(source, overrides=overrides)
+        key = str(source)
+        if key not in cache:
+            path, _, data = read_config_file(source, "scenarios", "scenario", ScenarioError)
+            cache[key] = (data, f"scenario '{data.get('name', path.stem)}'")
+        data, label = cache[key]
+        return validate_scenario(data, overrides, label)
     except ScenarioError as exc:
         raise ExperimentError(f"{where}: {exc}") from None
 
@@ -169,12 +192,13 @@ def expand(experiment: ExperimentConfig, base_dir: Path | str = ".") -> list[Epi
     method_keys = experiment.method_grid
     grid = dict(experiment.grid)
     specs: list[EpisodeSpec] = []
+    cache: dict[str, tuple[Mapping[str, Any], str]] = {}
     for k, entry in enumerate(experiment.scenarios):
         for mode in modes:
             for point in _grid_points(grid):
                 overrides = _episode_overrides(experiment, entry, mode, point)
                 where = f"scenarios[{k}] ({entry.key})" + (f" at {point}" if point else "")
-                config = resolve_scenario(entry, overrides, base, where)
+                config = resolve_scenario(entry, overrides, base, where, cache)
                 config_data = config.model_dump(mode="json")
                 params = dict(point)
                 for method in experiment.methods:

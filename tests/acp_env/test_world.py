@@ -213,7 +213,7 @@ def test_substeps_keep_one_sub_step_shorter_than_what_lets_a_robot_through() -> 
 
     assert physics_substeps(4, 2.0, 0.2, 0.3, 0.3) == 4  # the shipped scenarios keep theirs
     n = physics_substeps(1, 10.0, 5.0, 0.05, 0.3)  # the extremes the validator accepts
-    assert math.sqrt(2) * 10.0 * 5.0 / n <= 0.05 / 2 and n <= MAX_SUBSTEPS
+    assert 10.0 * 5.0 / n <= 0.05 / 2 and n <= MAX_SUBSTEPS
     extreme = {"robots.max_speed": 10.0, "episode.dt": 5.0, "robots.radius": 0.05}
     assert load_scenario("two_rooms", overrides=extreme).robots.radius == 0.05
     with pytest.raises(ValueError, match=r"robots.max_speed.*episode.dt.*robots.radius"):

@@ -134,7 +134,9 @@ def test_a_full_disk_is_an_environment_failure_and_leaves_no_tmp_file(
 
     out = tmp_path / "run"
     monkeypatch.setattr(results.EpisodeLog, "write", _no_space)
-    code = main(["eval", _quick_file(tmp_path), "--out", str(out), "--workers", "1", "--no-progress"])
+    code = main(
+        ["eval", _quick_file(tmp_path), "--out", str(out), "--workers", "1", "--no-progress"]
+    )
     err = capsys.readouterr().err
     assert code == EXIT_ENVIRONMENT, err
     assert "No space left on device" in err and "Traceback" not in err
@@ -210,3 +212,50 @@ def test_set_and_option_values_that_are_not_yaml_are_bad_input(
     assert main(argv) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert "the value is not valid YAML" in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------------- bounded experiments
+
+
+def test_an_alias_bomb_experiment_is_refused_quickly(tmp_path: Path) -> None:
+    from acp_env.evaluation.config import ExperimentError, load_experiment
+
+    bomb = ["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
+    bomb += [f"a{k}: &a{k} [{', '.join([f'*a{k - 1}'] * 10)}]" for k in range(1, 9)]
+    path = tmp_path / "bomb.yaml"
+    path.write_text(
+        "\n".join(bomb) + "\nscenarios: [{name: two_rooms}]\nseeds: 1\n"
+        "methods: [{name: random, junk: *a8}]\n"
+    )
+    with pytest.raises(ExperimentError, match="expands through YAML aliases"):
+        load_experiment(path)
+
+
+def test_an_oversized_grid_is_one_clear_error_before_anything_expands(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """The issue's 8 keys x 10 values: a MemoryError after 16 s at 3.6 GB before."""
+    experiment = {
+        **quick_experiment(2),
+        "grid": {f"option_{k}": list(range(10)) for k in range(8)},
+    }
+    path = tmp_path / "grid.yaml"
+    path.write_text(json.dumps(experiment))
+    assert main(["eval", str(path), "--out", str(tmp_path / "r"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "200,000,000 episodes" in err and "at most 100,000" in err
+
+
+def test_too_many_scenario_variants_are_refused_from_the_counts() -> None:
+    from acp_env.evaluation.config import ExperimentError, load_experiment
+
+    experiment = {
+        **quick_experiment(1),
+        "grid": {
+            "filter.n_particles": list(range(10, 1010)),
+            "sensor.fn": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9],
+            "robots.count": [1, 2],
+        },
+    }
+    with pytest.raises(ExperimentError, match=r"20,000 scenario variants .* at most 10,000"):
+        load_experiment(experiment)
