@@ -174,6 +174,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
             resume=args.resume,
             retry_errors=args.retry_errors,
             traces=True if args.traces else None,
+            episode_wall_time_s=args.episode_timeout,
             progress=not args.no_progress,
             finish=not args.no_plots,
         )
@@ -335,6 +336,14 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="skip the summary, the snapshot and the plots (`acp plot DIR` draws "
         "the summary and the plots later)",
+    )
+    p.add_argument(
+        "--episode-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wall-time limit of one episode [s]: one past it is recorded as an error "
+        "(overrides the experiment's episode_wall_time_s)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_eval)

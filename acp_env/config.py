@@ -19,10 +19,11 @@ import copy
 import math
 import re
 import reprlib
+import types
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal, get_args, get_origin
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import yaml
 from pydantic import (
@@ -43,6 +44,7 @@ __all__ = [
     "DoorConfig",
     "EpisodeConfig",
     "FilterConfig",
+    "FrozenConfig",
     "MapConfig",
     "ObservationConfig",
     "RewardConfig",
@@ -82,6 +84,12 @@ def _numbers_only(annotation: Any, value: Any, where: str) -> None:
     if origin is Annotated:
         _numbers_only(get_args(annotation)[0], value, where)
         return
+    if origin in (Union, types.UnionType):  # e.g. ``int | None``: check against the number
+        numbers = [a for a in get_args(annotation) if a in (int, float)]
+        others = [a for a in get_args(annotation) if a not in (int, float, type(None))]
+        if value is not None and len(numbers) == 1 and not others:
+            _numbers_only(numbers[0], value, where)
+        return
     if annotation is int and (isinstance(value, bool) or not isinstance(value, int)):
         raise ValueError(
             f"{where}expected an integer, got {type(value).__name__} {short_repr(value)}"
@@ -92,7 +100,10 @@ def _numbers_only(annotation: Any, value: Any, where: str) -> None:
         )
 
 
-class _Frozen(BaseModel):
+class FrozenConfig(BaseModel):
+    """Base of every config block (scenario, experiment, training): frozen, unknown keys
+    forbidden, and numeric fields take numbers only (:func:`_numbers_only`)."""
+
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     @field_validator("*", mode="before")
@@ -102,6 +113,9 @@ class _Frozen(BaseModel):
         if info.field_name is not None:
             _numbers_only(cls.model_fields[info.field_name].annotation, value, "")
         return value
+
+
+_Frozen = FrozenConfig
 
 
 Metres = Annotated[float, Field(allow_inf_nan=False)]
@@ -475,7 +489,16 @@ document without aliases has fewer nodes than characters, so legitimate anchors 
 an alias bomb (a few KB that expand to billions of nodes) is refused at load, not validated."""
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
-_SAFE_LOADER: type[yaml.SafeLoader] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_SAFE_LOADER: type[yaml.SafeLoader] = type(
+    "_SafeLoader", (getattr(yaml, "CSafeLoader", yaml.SafeLoader),), {}
+)
+# YAML 1.1 (PyYAML) reads 3e-4 as text, since its floats need a dot; YAML 1.2 and every
+# user mean a number, and numeric fields take no text, so read it as one
+_SAFE_LOADER.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
 
 
 def _tree_size(data: Any, limit: int) -> int:

@@ -130,6 +130,12 @@ class PathFollower:
     _best: float = math.inf
     _since: float = 0.0
 
+    def __post_init__(self) -> None:
+        for name in ("tolerance", "stuck_time", "stuck_progress"):
+            value = getattr(self, name)
+            if not 0 < value < math.inf:  # NaN fails this too
+                raise ValueError(f"PathFollower.{name} must be a finite number > 0, got {value}")
+
     def set_path(self, path: FloatArray) -> None:
         """Follow ``path`` (k, 2) [m]; a first waypoint at the robot itself is skipped."""
         self.path = np.asarray(path, dtype=np.float64).reshape(-1, 2)

@@ -71,8 +71,15 @@ class ScriptedPolicy:
         tolerance: float = 0.35,
         stuck_time_s: float = 2.0,
     ) -> None:
-        if not replan_period_s > 0:
-            raise ValueError(f"replan_period_s must be > 0 [s], got {replan_period_s}")
+        for name, value in (
+            ("replan_period_s", replan_period_s),
+            ("tolerance", tolerance),
+            ("stuck_time_s", stuck_time_s),
+        ):  # > 0 and finite: NaN fails every comparison, so a plain `< 0` would let it in
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"{name} must be a number, got {value!r}")
+            if not 0 < value < math.inf:
+                raise ValueError(f"{name} must be a finite number > 0, got {value}")
         self.env: ACPParallelEnv = env.unwrapped
         self.replan_period_s = replan_period_s
         self.tolerance = tolerance

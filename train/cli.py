@@ -16,6 +16,8 @@ from typing import Any
 
 import yaml
 
+from acp_env.config import safe_load_yaml
+
 __all__ = ["cmd_train", "main", "register"]
 
 
@@ -25,7 +27,14 @@ def _parse_sets(items: Sequence[str] | None) -> dict[str, Any]:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise ValueError(f"--set {item!r}: expected KEY=VALUE, e.g. total_steps=20000")
-        out[key.strip()] = yaml.safe_load(value)
+        try:
+            out[key.strip()] = safe_load_yaml(value)
+        except (yaml.YAMLError, ValueError) as exc:
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise ValueError(
+                f"--set {item!r}: the value is not valid YAML ({problem}); quote text that "
+                "starts with @, [, {, etc."
+            ) from None
     return out
 
 
@@ -41,9 +50,19 @@ def cmd_train(args: argparse.Namespace) -> int:
         f"{config.total_steps} agent-steps -> {out}{' (resuming)' if args.resume else ''}",
         flush=True,
     )
+    from acp_env.cli import EXIT_ENVIRONMENT
     from train.trainer import train  # imports torch: after the config is known to be good
+    from train.vec_env import WorkerDied
 
-    result = train(config, out, resume=args.resume)
+    try:
+        result = train(config, out, resume=args.resume)
+    except WorkerDied as exc:  # the machine's failure (OOM killer, kill), not bad input
+        print(
+            f"acp train: error: {exc}; the checkpoints written so far are in {out}: "
+            "rerun with --resume to continue",
+            file=sys.stderr,
+        )
+        return EXIT_ENVIRONMENT
     print(
         f"model: {result.model_path} ({result.num_timesteps} agent-steps; "
         f"{result.agent_steps_per_s:,.0f} agent-steps/s in this session, "

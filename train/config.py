@@ -20,9 +20,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from acp_env.config import (
+    FrozenConfig,
     ScenarioConfig,
     ScenarioError,
     apply_overrides,
@@ -52,8 +53,8 @@ class TrainConfigError(ValueError):
     """A training config is invalid; the one-line message names each bad field."""
 
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+class _Frozen(FrozenConfig):
+    """Frozen, unknown keys forbidden, numbers not coerced (as every scenario block)."""
 
 
 def _one_line(message: str) -> str:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import math
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -78,6 +79,17 @@ def _number(text: str) -> float:
     return float(text) if text not in ("", "None") else float("nan")
 
 
+def _well_formed(row: dict[str, Any]) -> bool:
+    """A row of ``eval.csv`` whose step, seed and return parse (a torn line does not)."""
+    try:
+        int(row["num_timesteps"])
+        int(row["seed"])
+        _number(row["team_return"])
+    except (KeyError, TypeError, ValueError):
+        return False
+    return all(isinstance(row.get(c), str) for c in EVAL_COLUMNS)
+
+
 def summarize(rows: list[dict[str, Any]]) -> dict[str, float]:
     """Means over episodes; ``completion_time_s`` over the completed ones only (if any)."""
     times = np.array([r["completion_time_s"] for r in rows], dtype=float)
@@ -111,13 +123,31 @@ class Evaluator:
         self.last: dict[str, float] = {}
         self.on_best = on_best
         self.best = self._best_so_far(saved)
+        self.steps = {int(r["num_timesteps"]) for r in saved if r["method"] == "sb3"}
+
+    def evaluated_between(self, first: int, last: int) -> bool:
+        """Whether the learned team was evaluated at some step in ``[first, last]`` (this
+        session or an earlier one of the run)."""
+        return any(first <= step <= last for step in self.steps)
 
     def _saved_rows(self) -> list[dict[str, str]]:
         """The rows of ``eval.csv`` from earlier sessions of this run (none for a new run)."""
         if not self.path.is_file():
             return []
-        with self.path.open(newline="", encoding="utf-8") as f:
-            return list(csv.DictReader(f))
+        try:
+            with self.path.open(newline="", encoding="utf-8") as f:
+                rows = list(csv.DictReader(f))
+        except (UnicodeDecodeError, csv.Error) as exc:
+            print(f"acp train: {self.path} is unreadable ({exc}); it is ignored", file=sys.stderr)
+            return []
+        good = [r for r in rows if _well_formed(r)]
+        if len(good) < len(rows):
+            print(
+                f"acp train: {len(rows) - len(good)} damaged row(s) of {self.path} ignored "
+                "(a torn last line after a kill, or an edit)",
+                file=sys.stderr,
+            )
+        return good
 
     @staticmethod
     def _best_so_far(saved: list[dict[str, str]]) -> float:
@@ -172,6 +202,7 @@ class Evaluator:
             self.reference = evaluate(lambda e: make_policy(name, e, **options), cfg, name)
             rows += self.reference
         self._write(num_timesteps, rows)
+        self.steps.add(num_timesteps)
         logger = self.model.logger
         self.last = summarize([r for r in rows if r["method"] == "sb3"])
         if self.last["team_return"] > self.best:

@@ -31,7 +31,15 @@ from numpy.typing import NDArray
 from acp_env.policies import Policy, make_policy
 from train.wrappers import AllocationRaster
 
-__all__ = ["POLICY_FILE", "SB3Policy", "load_model", "make_sb3_policy", "write_policy_file"]
+__all__ = [
+    "POLICY_FILE",
+    "SB3Policy",
+    "check_pickle",
+    "load_model",
+    "make_sb3_policy",
+    "model_algorithm",
+    "write_policy_file",
+]
 
 POLICY_FILE = "policy.json"
 MODEL_FILE = "model.zip"
@@ -61,12 +69,69 @@ def _algorithms() -> dict[str, Any]:
     return {"ppo": PPO, "sac": SAC}
 
 
+def model_algorithm(path: str | Path) -> str | None:
+    """The algorithm (``"ppo"`` / ``"sac"``) of the SB3 zip at ``path``, read from its ``data``
+    entry (JSON, nothing is unpickled); None if it is neither. A file that is not an SB3 model
+    zip is a ``ValueError`` naming it."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            if "data" not in z.namelist():
+                raise ValueError(f"{path} is a zip without SB3's 'data' entry: not an SB3 model")
+            data = json.loads(z.read("data"))
+    except zipfile.BadZipFile:
+        raise ValueError(f"{path} is not a zip file: not an SB3 model") from None
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise ValueError(f"{path}: its 'data' entry is not JSON: a damaged SB3 model") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: its 'data' entry is not SB3's: a damaged SB3 model")
+    if "clip_range" in data:
+        return "ppo"
+    if "buffer_size" in data and "tau" in data:
+        return "sac"
+    return None
+
+
 def load_model(path: str | Path, algorithm: str, device: str = "cpu") -> Any:
-    """Load an SB3 model zip saved by ``acp train`` (``algorithm``: ``"ppo"`` or ``"sac"``)."""
+    """Load an SB3 model zip saved by ``acp train`` (``algorithm``: ``"ppo"`` or ``"sac"``).
+
+    A file that is not such a model, or a model of the other algorithm, is a ``ValueError``
+    naming the file (not an assertion from inside SB3).
+    """
     algorithms = _algorithms()
     if algorithm not in algorithms:
         raise ValueError(f"algorithm must be one of {sorted(algorithms)}, got {algorithm!r}")
-    return algorithms[algorithm].load(str(path), device=device)
+    found = model_algorithm(path)
+    if found is not None and found != algorithm:
+        raise ValueError(
+            f"{path} is a {found.upper()} model, not {algorithm.upper()}: drop the "
+            f"algorithm option (policy.json says which) or give algorithm={found}"
+        )
+    try:
+        return algorithms[algorithm].load(str(path), device=device)
+    except Exception as exc:  # SB3 raises KeyError, RuntimeError, pickle errors, ...
+        raise ValueError(
+            f"{path} could not be loaded as an SB3 {algorithm.upper()} model "
+            f"({type(exc).__name__}: {str(exc)[:200]})"
+        ) from None
+
+
+def check_pickle(path: Path) -> None:
+    """Raise ``ValueError`` naming ``path`` unless it holds one complete pickle.
+
+    The opcodes are scanned (``pickletools``), nothing is executed: a truncated or garbled
+    ``vecnormalize.pkl`` is found when an experiment is validated, while the file itself is
+    unpickled only when an episode runs.
+    """
+    import pickletools
+
+    try:
+        with path.open("rb") as f:
+            for _ in pickletools.genops(f):
+                pass
+    except (ValueError, EOFError, OSError) as exc:
+        raise ValueError(f"{path} is not a complete pickle ({exc}): a damaged file") from None
 
 
 def write_policy_file(
@@ -109,6 +174,9 @@ class SB3Policy:
         controlled: the robots the model drives (None: every robot).
         teammates, teammate_options: the scripted policy of the other robots.
         normalizer: an SB3 ``VecNormalize`` whose observation statistics are applied (or None).
+        normalizer_file: or a ``vecnormalize.pkl`` to unpickle into ``normalizer`` when the
+            first episode starts (not when the policy is built: an experiment is validated by
+            building its policies, and a pickle runs code).
         allocation_channel, allocation_variant: build the observation as in training
             (:class:`train.wrappers.AllocationRaster`).
         deterministic: act with the mean action (True) or sample from the policy's action
@@ -128,6 +196,7 @@ class SB3Policy:
         teammates: str = "pf_dwaa",
         teammate_options: Mapping[str, Any] | None = None,
         normalizer: Any = None,
+        normalizer_file: Path | None = None,
         allocation_channel: bool = False,
         allocation_variant: Literal["paper", "consistent"] = "consistent",
         deterministic: bool = True,
@@ -142,6 +211,7 @@ class SB3Policy:
             raise ValueError(f"controlled: unknown robot(s) {unknown}; robots are {robots}")
         self.model = model
         self.normalizer = normalizer
+        self.normalizer_file = normalizer_file
         self.deterministic = deterministic
         self.torch_threads = torch_threads
         self.raster = AllocationRaster(self.env, allocation_variant) if allocation_channel else None
@@ -169,7 +239,23 @@ class SB3Policy:
                 "on the scenario (observation.cell, map) the model was trained on"
             )
 
+    def _load_normalizer(self) -> None:
+        """Unpickle ``normalizer_file`` (once) into ``normalizer``."""
+        if self.normalizer_file is None or self.normalizer is not None:
+            return
+        try:
+            with self.normalizer_file.open("rb") as f:
+                normalizer = pickle.load(f)  # SB3's own format (VecNormalize.save); trusted
+        except Exception as exc:
+            raise ValueError(
+                f"{self.normalizer_file} could not be unpickled "
+                f"({type(exc).__name__}: {str(exc)[:200]})"
+            ) from None
+        normalizer.training = False
+        self.normalizer = normalizer
+
     def reset(self, seed: int | None = None) -> None:
+        self._load_normalizer()
         self.forward_ms = []
         if seed is not None:
             self._rng = np.random.default_rng(seed)
@@ -177,6 +263,7 @@ class SB3Policy:
             self.teammate.reset(seed=seed)
 
     def act(self, observations: dict[str, Any], infos: dict[str, dict[str, Any]]) -> Actions:
+        self._load_normalizer()
         learners = [a for a in observations if a in self.controlled]
         actions: Actions = {}
         if learners:
@@ -260,10 +347,7 @@ def make_sb3_policy(env: Any, model: str | Path | None = None, **options: Any) -
     if model is None:
         raise ValueError("the sb3 method needs model=PATH (a model.zip written by acp train)")
     folder, zip_path = _model_folder(model)
-    info_path = folder / POLICY_FILE
-    info: dict[str, Any] = (
-        json.loads(info_path.read_text(encoding="utf-8")) if info_path.is_file() else {}
-    )
+    info = _policy_info(folder / POLICY_FILE)
     keys = {
         "algorithm",
         "controlled",
@@ -282,10 +366,27 @@ def make_sb3_policy(env: Any, model: str | Path | None = None, **options: Any) -
     settings = {k: info[k] for k in keys & set(info)} | options
     device = settings.pop("device", "cpu")
     algorithm = settings.pop("algorithm", "ppo")
-    normalizer = None
+    normalizer_file = None
     if info.get("normalizer"):
-        with open(folder / info["normalizer"], "rb") as f:
-            normalizer = pickle.load(f)  # SB3's own format (VecNormalize.save); trusted files
-        normalizer.training = False
+        normalizer_file = folder / str(info["normalizer"])
+        if not normalizer_file.is_file():
+            raise FileNotFoundError(
+                f"{folder / POLICY_FILE} names the normaliser {info['normalizer']}, which is "
+                f"not in {folder}"
+            )
+        check_pickle(normalizer_file)
     loaded = load_model(zip_path, algorithm, device)
-    return SB3Policy(env, loaded, normalizer=normalizer, **settings)
+    return SB3Policy(env, loaded, normalizer_file=normalizer_file, **settings)
+
+
+def _policy_info(path: Path) -> dict[str, Any]:
+    """``policy.json`` of a model folder ({} if there is none); a damaged one names itself."""
+    if not path.is_file():
+        return {}
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path} is not valid JSON ({exc}): a damaged model folder") from None
+    if not isinstance(info, dict):
+        raise ValueError(f"{path} must hold a JSON object, got {type(info).__name__}")
+    return info

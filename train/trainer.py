@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import shutil
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -59,7 +60,15 @@ from train.policy import (
 )
 from train.vec_env import SharedPolicyVecEnv, SubprocSharedPolicyVecEnv
 
-__all__ = ["TrainResult", "build_model", "latest_checkpoint", "make_vec_env", "train"]
+__all__ = [
+    "ResumeError",
+    "TrainResult",
+    "build_model",
+    "checkpoints_newest_first",
+    "latest_checkpoint",
+    "make_vec_env",
+    "train",
+]
 
 CONFIG_FILE = "config.yaml"
 BEST_DIR = "best"
@@ -194,16 +203,27 @@ def _save(
 ) -> Path:
     """Save the model into ``folder`` without leaving a half-written model behind.
 
-    ``replace_folder``: write a sibling ``.tmp`` folder and rename it (checkpoints); otherwise
-    write into ``folder/.saving`` and move the files up one by one (the run folder).
+    ``replace_folder``: write a sibling ``.tmp`` folder, then swap it in: the old folder is
+    renamed to ``.old`` before the new one takes its name and removed after, so a kill at any
+    point leaves a complete model under ``folder`` or ``folder.old`` (:func:`_recover` puts it
+    back); otherwise write into ``folder/.saving`` and move the files up one by one (the run
+    folder). A failed write (a full disk) removes its ``.tmp`` and raises.
     """
     tmp = folder.with_name(folder.name + ".tmp") if replace_folder else folder / ".saving"
     shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    _write_model(model, config, tmp)
+    try:
+        tmp.mkdir(parents=True)
+        _write_model(model, config, tmp)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     if replace_folder:
-        shutil.rmtree(folder, ignore_errors=True)
+        old = folder.with_name(folder.name + ".old")
+        shutil.rmtree(old, ignore_errors=True)
+        if folder.exists():
+            folder.rename(old)
         tmp.rename(folder)
+        shutil.rmtree(old, ignore_errors=True)
     else:
         for path in tmp.iterdir():
             path.replace(folder / path.name)
@@ -211,14 +231,26 @@ def _save(
     return folder / MODEL_FILE
 
 
+def _recover(folder: Path) -> None:
+    """Undo a swap of :func:`_save` that a kill interrupted: ``folder.old`` back to ``folder``."""
+    old = folder.with_name(folder.name + ".old")
+    if old.is_dir() and not folder.exists():
+        old.rename(folder)
+
+
 def latest_checkpoint(out_dir: Path) -> Path | None:
     """The complete checkpoint folder with the most agent-steps, or None."""
+    return next(iter(checkpoints_newest_first(out_dir)), None)
+
+
+def checkpoints_newest_first(out_dir: Path) -> list[Path]:
+    """Every complete checkpoint folder, the most agent-steps first."""
     folders = [
         p
         for p in (Path(out_dir) / "checkpoints").glob("step_*")
-        if p.is_dir() and not p.name.endswith(".tmp") and (p / MODEL_FILE).is_file()
+        if p.is_dir() and p.name.removeprefix("step_").isdigit() and (p / MODEL_FILE).is_file()
     ]
-    return max(folders, key=lambda p: int(p.name.removeprefix("step_")), default=None)
+    return sorted(folders, key=lambda p: int(p.name.removeprefix("step_")), reverse=True)
 
 
 def _prune(out_dir: Path, keep: int) -> None:
@@ -228,7 +260,7 @@ def _prune(out_dir: Path, keep: int) -> None:
         (
             p
             for p in (out_dir / "checkpoints").glob("step_*")
-            if p.is_dir() and not p.name.endswith(".tmp")
+            if p.is_dir() and p.name.removeprefix("step_").isdigit()
         ),
         key=lambda p: int(p.name.removeprefix("step_")),
     )
@@ -239,11 +271,26 @@ def _prune(out_dir: Path, keep: int) -> None:
 # ---------------------------------------------------------------------- the run
 
 
+class ResumeError(ValueError):
+    """``--resume`` cannot continue this run folder (no run, another config, no usable model)."""
+
+
 def _check_resume(config: TrainConfig, out_dir: Path) -> None:
     saved_path = out_dir / CONFIG_FILE
     if not saved_path.is_file():
         raise FileNotFoundError(f"--resume: {out_dir} holds no run ({CONFIG_FILE} is missing)")
-    saved = yaml.safe_load(saved_path.read_text(encoding="utf-8"))
+    try:
+        saved = yaml.safe_load(saved_path.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise ResumeError(
+            f"--resume: {saved_path} is damaged ({type(exc).__name__}); it is the run's "
+            "resolved config: restore it, or start the run again in another --out"
+        ) from None
+    if not isinstance(saved, dict):
+        raise ResumeError(
+            f"--resume: {saved_path} is damaged (it holds a {type(saved).__name__}, not the "
+            "run's config): restore it, or start the run again in another --out"
+        )
     now = config.model_dump(mode="json")
     changed = sorted(
         k
@@ -251,7 +298,7 @@ def _check_resume(config: TrainConfig, out_dir: Path) -> None:
         if k not in RESUMABLE_CHANGES and saved.get(k) != now.get(k)
     )
     if changed:
-        raise ValueError(
+        raise ResumeError(
             f"--resume: the config differs from the run's {saved_path} in "
             f"{changed}; only {sorted(RESUMABLE_CHANGES)} may change on resume"
         )
@@ -260,39 +307,50 @@ def _check_resume(config: TrainConfig, out_dir: Path) -> None:
 def train(config: TrainConfig, out_dir: str | Path, resume: bool = False) -> TrainResult:
     """Train as ``config`` says, writing into ``out_dir`` (see the module docstring).
 
-    ``resume=True`` continues the run in ``out_dir`` from its last checkpoint.
+    ``resume=True`` continues the run in ``out_dir`` from its newest intact checkpoint (a
+    damaged one, e.g. a truncated ``vecnormalize.pkl``, is reported and the next older used).
     """
     out = Path(out_dir)
     if resume:
         _check_resume(config, out)
-        checkpoint = latest_checkpoint(out)
-        if checkpoint is None:
+        _recover(out / BEST_DIR)
+        checkpoints = checkpoints_newest_first(out)
+        if not checkpoints:
             raise FileNotFoundError(f"--resume: no checkpoint in {out / 'checkpoints'}")
     else:
         if (out / CONFIG_FILE).exists():
             raise ValueError(
                 f"{out} already holds a run; pass --resume to continue it or choose another --out"
             )
-        checkpoint = None
+        checkpoints = []
     out.mkdir(parents=True, exist_ok=True)
-    (out / CONFIG_FILE).write_text(
-        yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False), encoding="utf-8"
-    )
+    if not resume:
+        (out / CONFIG_FILE).write_text(
+            yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False), encoding="utf-8"
+        )
     start = time.perf_counter()
     with torch_threads(config.torch_threads):
         venv = make_vec_env(config)
         try:
-            model = _start(config, venv, checkpoint)
+            model = _start(config, venv, checkpoints) if resume else _fresh(config, venv)
+            if resume:  # only the resumable fields changed: record them once the model loads
+                (out / CONFIG_FILE).write_text(
+                    yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False),
+                    encoding="utf-8",
+                )
             result = _learn(config, model, out, start)
         finally:
             venv.close()
     return result
 
 
-def _start(config: TrainConfig, venv: VecEnv, checkpoint: Path | None) -> BaseAlgorithm:
-    """A fresh model, or the checkpoint's (its VecNormalize statistics and step count)."""
-    if checkpoint is None:
-        return build_model(config, _normalize(config, venv))
+def _fresh(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
+    """A new model on the normalised ``venv``."""
+    return build_model(config, _normalize(config, venv))
+
+
+def _load_checkpoint(config: TrainConfig, venv: VecEnv, checkpoint: Path) -> BaseAlgorithm:
+    """The checkpoint's model on ``venv`` with its VecNormalize statistics and step count."""
     normalizer_path = checkpoint / NORMALIZER_FILE
     normalized = (
         VecNormalize.load(str(normalizer_path), venv)
@@ -304,6 +362,29 @@ def _start(config: TrainConfig, venv: VecEnv, checkpoint: Path | None) -> BaseAl
     model.set_env(normalized)
     model.set_random_seed(config.seed + model.num_timesteps)
     return model
+
+
+def _start(config: TrainConfig, venv: VecEnv, checkpoints: list[Path]) -> BaseAlgorithm:
+    """The newest of ``checkpoints`` that loads; each damaged one is reported and skipped."""
+    damaged: list[str] = []
+    for checkpoint in checkpoints:
+        try:
+            model = _load_checkpoint(config, venv, checkpoint)
+        except Exception as exc:  # a truncated pickle, a zip without SB3 data, ...
+            reason = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            damaged.append(f"{checkpoint.name} ({reason[:200]})")
+            print(
+                f"acp train: checkpoint {checkpoint} is damaged ({reason[:200]}); "
+                "trying the next older one",
+                file=sys.stderr,
+            )
+            continue
+        if damaged:
+            print(f"acp train: resuming from {checkpoint}", file=sys.stderr)
+        return model
+    raise ResumeError(
+        f"--resume: no checkpoint of {checkpoints[0].parent} loads: " + "; ".join(damaged)
+    )
 
 
 def _learn(config: TrainConfig, model: BaseAlgorithm, out: Path, start: float) -> TrainResult:
@@ -327,6 +408,12 @@ def _learn(config: TrainConfig, model: BaseAlgorithm, out: Path, start: float) -
     if config.progress_bar:
         callbacks.append(ProgressBarCallback(config.total_steps))
     first_step = model.num_timesteps
+    if config.eval.every and first_step >= config.eval.every:
+        # a run killed between a checkpoint and the evaluation due at the same rollout start
+        # lost that evaluation: the schedule goes on from the next multiple, so run it now
+        due = first_step // config.eval.every * config.eval.every
+        if not evaluator.evaluated_between(due, first_step):
+            evaluator(first_step)
     remaining = config.total_steps - first_step
     t0 = time.perf_counter()
     if remaining > 0:
@@ -342,7 +429,9 @@ def _learn(config: TrainConfig, model: BaseAlgorithm, out: Path, start: float) -
     if config.checkpoint.every and remaining > 0:  # --resume continues from the newest state
         _save(model, config, out / "checkpoints" / f"step_{model.num_timesteps:012d}", True)
         _prune(out, config.checkpoint.keep)
-    if config.eval.at_end:
+    if config.eval.at_end and not evaluator.evaluated_between(
+        model.num_timesteps, model.num_timesteps
+    ):
         evaluator(model.num_timesteps)
     steps = model.num_timesteps - first_step
     return TrainResult(

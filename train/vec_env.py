@@ -46,7 +46,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 
 from train.copies import EnvCopies, SharedObservations, TeamSpec, worker
 
-__all__ = ["SharedPolicyVecEnv", "SubprocSharedPolicyVecEnv", "TeamSpec"]
+__all__ = ["SharedPolicyVecEnv", "SubprocSharedPolicyVecEnv", "TeamSpec", "WorkerDied"]
 
 
 class SharedPolicyVecEnv(VecEnv):
@@ -226,9 +226,20 @@ class SubprocSharedPolicyVecEnv(SharedPolicyVecEnv):
         # a copy: SB3 keeps the previous observation while the workers write the next one
         return {key: view.copy() for key, view in self._views.items()}
 
+    def _died(self, k: int) -> WorkerDied:
+        self._processes[k].join(timeout=1)
+        code = self._processes[k].exitcode
+        return WorkerDied(
+            f"env worker process {k} exited (exit code {code}) before replying; its error, "
+            "if any, is printed above"
+        )
+
     def _send(self, command: str, per_chunk: Sequence[tuple[Any, ...]]) -> None:
-        for remote, args in zip(self._remotes, per_chunk, strict=True):
-            remote.send((command, args))
+        for k, (remote, args) in enumerate(zip(self._remotes, per_chunk, strict=True)):
+            try:
+                remote.send((command, args))
+            except (BrokenPipeError, ConnectionError, EOFError):
+                raise self._died(k) from None
 
     def _receive(self) -> list[Any]:
         replies = []
@@ -236,11 +247,7 @@ class SubprocSharedPolicyVecEnv(SharedPolicyVecEnv):
             try:
                 replies.append(remote.recv())
             except (EOFError, ConnectionError):
-                code = self._processes[k].exitcode
-                raise RuntimeError(
-                    f"env worker process {k} exited (exit code {code}) before "
-                    "replying; its error, if any, is printed above"
-                ) from None
+                raise self._died(k) from None
         for ok, result in replies:
             if not ok:
                 raise result
@@ -279,6 +286,10 @@ class SubprocSharedPolicyVecEnv(SharedPolicyVecEnv):
             proc.join(timeout=10)
             if proc.is_alive():
                 proc.terminate()
+
+
+class WorkerDied(RuntimeError):
+    """An env worker process of :class:`SubprocSharedPolicyVecEnv` is gone (killed, crashed)."""
 
 
 def _concat(parts: Iterable[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:

@@ -28,6 +28,8 @@ The full schema (every other key has the default shown)::
       max_time: null                 # [s] truncation; null keeps each scenario's own
     traces: false                    # per-step entropy / accessible mass / detections (.npz)
     guard_radius_m: 3.0              # [m] for the ``guards_distinct_doors`` metric
+    episode_wall_time_s: null        # [s] of wall clock per episode: one past it is recorded
+                                     # as an error (--episode-timeout); null: no limit
     snapshot:                        # one partial run drawn with particles coloured by owner
       enabled: true
       scenario: null                 # a scenario label; default the first
@@ -70,7 +72,12 @@ from pydantic import (
     model_validator,
 )
 
-from acp_env.config import ScenarioConfig, format_validation_error, read_config_file
+from acp_env.config import (
+    FrozenConfig,
+    ScenarioConfig,
+    format_validation_error,
+    read_config_file,
+)
 
 __all__ = [
     "MAX_EPISODES",
@@ -130,8 +137,8 @@ class ExperimentError(ValueError):
     """An experiment file (or one of its scenarios or methods) is invalid; names the field."""
 
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+class _Frozen(FrozenConfig):
+    """Frozen, unknown keys forbidden, numbers not coerced (as every scenario block)."""
 
 
 def is_scenario_key(key: str) -> bool:
@@ -242,6 +249,7 @@ class ExperimentConfig(_Frozen):
     episode: EpisodeSettings = EpisodeSettings()
     traces: bool = False
     guard_radius_m: float = Field(default=3.0, gt=0.0, le=100.0)  # [m]
+    episode_wall_time_s: float | None = Field(default=None, gt=0.0, le=1e6)  # [s] per episode
     snapshot: SnapshotConfig = SnapshotConfig()
 
     @property

@@ -20,10 +20,14 @@ Metrics the runner adds to the env's and the policy's (``acp_env.rollout.run_epi
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import signal
+import threading
 import time
 import traceback
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,6 +41,7 @@ from acp_env.maps import FloorPlan
 
 __all__ = [
     "EpisodeOutcome",
+    "EpisodeTimeout",
     "TraceRecorder",
     "error_outcome",
     "guard_rooms",
@@ -166,6 +171,45 @@ def error_outcome(spec: EpisodeSpec, message: str) -> EpisodeOutcome:
     return EpisodeOutcome(row)
 
 
+class EpisodeTimeout(Exception):
+    """An episode ran past the experiment's ``episode_wall_time_s``."""
+
+
+@contextlib.contextmanager
+def _wall_time_limit(limit_s: float | None) -> Iterator[None]:
+    """Raise :class:`EpisodeTimeout` in the block once ``limit_s`` [s] of wall time pass.
+
+    In a process's main thread (pool and Ray workers, a plain script) a ``SIGALRM`` timer
+    interrupts even a step that never returns; elsewhere :func:`_deadline_check` after each
+    step is the only check.
+    """
+    if limit_s is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expired(signum: int, frame: Any) -> None:
+        raise EpisodeTimeout(f"the episode ran past its wall-time limit of {limit_s:g} s")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, limit_s)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _deadline_check(limit_s: float | None, t0: float, recorder: TraceRecorder) -> Any:
+    """``on_step``: record the step, then raise :class:`EpisodeTimeout` past the limit."""
+
+    def on_step(env: ACPParallelEnv, infos: dict[str, dict[str, Any]]) -> None:
+        recorder(env, infos)
+        if limit_s is not None and time.perf_counter() - t0 > limit_s:
+            raise EpisodeTimeout(f"the episode ran past its wall-time limit of {limit_s:g} s")
+
+    return on_step
+
+
 def _success(metrics: dict[str, Any], mode: str) -> int:
     key = "first_detection_time_s" if mode == "track" else "completion_time_s"
     value = metrics.get(key, math.nan)
@@ -175,20 +219,23 @@ def _success(metrics: dict[str, Any], mode: str) -> int:
 def run_spec(spec: EpisodeSpec) -> EpisodeOutcome:
     """Run one episode: build the env and the policy, reset both with the spec's seed, step.
 
-    Never raises for an episode that fails (it becomes a ``status=error`` row); a
-    ``KeyboardInterrupt`` still propagates.
+    Never raises for an episode that fails (it becomes a ``status=error`` row), nor for one
+    past ``spec.wall_time_limit_s`` (an error row saying so); a ``KeyboardInterrupt`` still
+    propagates.
     """
     from acp_env.policies import make_policy
     from acp_env.rollout import run_episode
 
     try:
         t0 = time.perf_counter()
-        config = spec.scenario_config()
-        env = ACPParallelEnv(config)
-        policy = make_policy(spec.policy, env, **spec.options)
-        setup_s = time.perf_counter() - t0
-        recorder = TraceRecorder(config.episode.clear_threshold)
-        result = run_episode(env, policy, seed=spec.seed, on_step=recorder)
+        with _wall_time_limit(spec.wall_time_limit_s):
+            config = spec.scenario_config()
+            env = ACPParallelEnv(config)
+            policy = make_policy(spec.policy, env, **spec.options)
+            setup_s = time.perf_counter() - t0
+            recorder = TraceRecorder(config.episode.clear_threshold)
+            on_step = _deadline_check(spec.wall_time_limit_s, t0, recorder)
+            result = run_episode(env, policy, seed=spec.seed, on_step=on_step)
         metrics = dict(result.metrics)
         metrics["setup_time_s"] = setup_s
         metrics["clear_time_s"] = recorder.clear_time_s

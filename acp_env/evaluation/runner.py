@@ -16,6 +16,10 @@ The results folder ``DIR``:
 ``plots/*.png``          the figures (:mod:`~acp_env.evaluation.plots`)
 =======================  ========================================================================
 
+One run per folder: the run holds an exclusive lock on ``DIR/.lock`` from the first write to
+the last (:func:`~acp_env.evaluation.results.lock_folder`); a second ``acp eval`` on the same
+folder is refused. Nothing is written before the lock is held and the backend is up.
+
 Order of work: validate everything first (the experiment, every scenario variant, every method
 with its options: a bad one is an :class:`ExperimentError` before any episode runs), write the
 experiment and the metadata, run the episodes not yet in ``episodes.csv`` (``resume``), append
@@ -302,14 +306,17 @@ def run_experiment(
     finish: bool = True,
     episode_fn: EpisodeFn = run_spec,
     base_dir: Path | None = None,
+    episode_wall_time_s: float | None = None,
 ) -> RunReport:
     """Run every episode of ``experiment`` not yet in ``out_dir/episodes.csv``.
 
     ``workers``: local processes (default: the cores) or Ray tasks in flight (default: the
     cluster's CPUs). ``resume``: keep the rows there and run the rest (without it an existing
     results file is an error); ``retry_errors``: with ``resume``, run failed episodes again.
-    ``traces`` overrides the experiment's ``traces``. ``finish``: write the summary, the
-    snapshot and the plots at the end. ``episode_fn`` runs one spec (tests inject failures).
+    ``traces`` overrides the experiment's ``traces``, ``episode_wall_time_s`` [s] its
+    per-episode wall-time limit (an episode past it is recorded as an error). ``finish``:
+    write the summary, the snapshot and the plots at the end. ``episode_fn`` runs one spec
+    (tests inject failures).
 
     Raises :class:`ExperimentError` / :class:`ResultsError` for bad input before anything runs,
     :class:`RunInterrupted` on Ctrl-C or SIGTERM.
@@ -319,6 +326,10 @@ def run_experiment(
     config, specs, text = prepare(experiment, base_dir)
     if traces is not None:
         specs = [dataclasses.replace(s, traces=traces) for s in specs]
+    if episode_wall_time_s is not None:
+        if not episode_wall_time_s > 0:
+            raise ValueError(f"--episode-timeout must be > 0 s, got {episode_wall_time_s}")
+        specs = [dataclasses.replace(s, wall_time_limit_s=episode_wall_time_s) for s in specs]
     out = Path(out_dir)
     make_results_folder(out)
     with lock_folder(out), backend_session(backend, workers, address):

@@ -63,6 +63,7 @@ class EpisodeSpec:
     guard_radius_m: float = 3.0  # [m]
     traces: bool = False
     files: dict[str, str] = field(default_factory=dict)  # option -> SHA-256 of the file it names
+    wall_time_limit_s: float | None = None  # [s] of wall clock; past it the episode is an error
     episode_id: str = field(default="")
 
     def __post_init__(self) -> None:
@@ -75,7 +76,8 @@ class EpisodeSpec:
 
 
 def episode_id(spec: EpisodeSpec) -> str:
-    """16 hex digits of SHA-256 over the spec's identity (not its traces flag)."""
+    """16 hex digits of SHA-256 over the spec's identity (not its traces flag nor its wall-time
+    limit: neither changes the episode)."""
     identity = {
         "scenario": spec.scenario,
         "method": spec.method,
@@ -218,6 +220,7 @@ def expand(experiment: ExperimentConfig, base_dir: Path | str = ".") -> list[Epi
                                 guard_radius_m=experiment.guard_radius_m,
                                 traces=experiment.traces,
                                 files=files,
+                                wall_time_limit_s=experiment.episode_wall_time_s,
                             )
                         )
     ids = [s.episode_id for s in specs]

@@ -126,7 +126,12 @@ def test_big_files_use_the_c_loader_when_installed() -> None:
 
     if getattr(yaml, "CSafeLoader", None) is None:
         pytest.skip("PyYAML without libyaml")
-    assert config._SAFE_LOADER is yaml.CSafeLoader
+    assert issubclass(config._SAFE_LOADER, yaml.CSafeLoader)
+
+
+def test_exponents_without_a_dot_are_numbers() -> None:
+    data = safe_load_yaml("lr: 3e-4\nn: 1E3\nname: 1e3x\ncount: 3\ntext: '3e-4'\n")
+    assert data == {"lr": 3e-4, "n": 1000.0, "name": "1e3x", "count": 3, "text": "3e-4"}
 
 
 @pytest.mark.parametrize(

@@ -259,3 +259,59 @@ def test_too_many_scenario_variants_are_refused_from_the_counts() -> None:
     }
     with pytest.raises(ExperimentError, match=r"20,000 scenario variants .* at most 10,000"):
         load_experiment(experiment)
+
+
+# ---------------------------------------------------------------------- wall-time limit
+
+
+def test_an_episode_past_its_wall_time_limit_is_an_error_row(tmp_path: Path) -> None:
+    experiment = {**quick_experiment(2, max_time=1e5), "episode_wall_time_s": 0.5}
+    report = run_experiment(experiment, tmp_path / "r", workers=1, progress=False, finish=False)
+    assert (report.ran, report.failed) == (2, 2)
+    _, rows = read_raw(tmp_path / "r" / "episodes.csv")
+    assert all("wall-time limit of 0.5 s" in r["message"] for r in rows)
+
+
+def test_a_step_that_never_returns_is_interrupted_by_the_limit(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The SIGALRM path: a policy stuck inside one act() call (no step ever ends)."""
+    import acp_env.policies as policies
+    from acp_env.evaluation.config import load_experiment
+    from acp_env.evaluation.episode import run_spec
+    from acp_env.evaluation.specs import expand
+
+    config, base, _ = load_experiment({**quick_experiment(1), "episode_wall_time_s": 0.3})
+    (spec,) = expand(config, base)
+    woke_up: list[bool] = []
+
+    class Stuck:
+        def reset(self, seed: int | None = None) -> None:
+            pass
+
+        def act(self, observations: object, infos: object) -> object:
+            time.sleep(60)
+            woke_up.append(True)  # reached only if nothing interrupted the sleep
+            return {}
+
+    monkeypatch.setattr(policies, "make_policy", lambda name, env, **options: Stuck())
+    outcome = run_spec(spec)
+    assert outcome.row["status"] == "error"
+    assert "wall-time limit of 0.3 s" in outcome.row["message"]
+    assert woke_up == []
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("tolerance", -1.0), ("stuck_time_s", float("nan")), ("replan_period_s", float("inf"))],
+)
+def test_follower_options_are_validated_before_anything_runs(
+    tmp_path: Path, option: str, value: float
+) -> None:
+    from acp_env.evaluation.config import ExperimentError
+
+    experiment = quick_experiment(1)
+    experiment["methods"] = [{"name": "pf_dwaa", option: value}]
+    with pytest.raises(ExperimentError, match=rf"{option} must be a finite number > 0"):
+        run_experiment(experiment, tmp_path / "r", progress=False)
+    assert not (tmp_path / "r").exists()
