@@ -39,6 +39,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from acp_env.config import short_repr
 from acp_env.evaluation.config import SPEC_COLUMNS, TAIL_COLUMNS
 from acp_env.evaluation.specs import EpisodeSpec
 
@@ -232,6 +233,21 @@ class EpisodeLog:
         self.close()
 
 
+def _replace_text(path: Path, text: str) -> None:
+    """Replace ``path`` by ``text`` atomically (a synced sibling ``.tmp`` renamed over it);
+    a failed write (a full disk) removes the ``.tmp`` and leaves ``path`` as it was."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    try:
+        with tmp.open("w", encoding="utf-8", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def repair(path: Path) -> int:
     """Make ``path`` a valid CSV after a kill: drop a truncated last line and broken rows.
 
@@ -256,18 +272,26 @@ def repair(path: Path) -> int:
     good = [lines[0]] + [ln for ln in lines[1:] if len(next(csv.reader([ln]), [])) == width]
     if len(good) != len(lines):
         dropped += len(lines) - len(good)
-        tmp = path.with_suffix(".csv.tmp")
-        tmp.write_text("".join(good), encoding="utf-8")
-        os.replace(tmp, path)
+        _replace_text(path, "".join(good))
     return dropped
 
 
 def read_raw(path: Path) -> tuple[list[str], list[dict[str, str]]]:
-    """The header and the rows of an episodes file, cells as text (no repair)."""
-    with Path(path).open(newline="", encoding="utf-8") as f:
-        reader = csv.DictReader(f)
-        rows = [dict(r) for r in reader]
-        return list(reader.fieldnames or []), rows
+    """The header and the rows of an episodes file, cells as text (no repair).
+
+    A file that is not UTF-8 CSV is a :class:`ResultsError` naming it.
+    """
+    try:
+        with Path(path).open(newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            rows = [dict(r) for r in reader]
+            return list(reader.fieldnames or []), rows
+    except UnicodeDecodeError as exc:
+        raise ResultsError(
+            f"{path} is not UTF-8 text (byte {exc.start}: {exc.reason}): not an episodes file"
+        ) from None
+    except csv.Error as exc:
+        raise ResultsError(f"{path} is not a valid CSV file ({exc})") from None
 
 
 def _parse_cell(column: str, text: str) -> Any:
@@ -296,11 +320,20 @@ def load_rows(path: Path | str) -> tuple[list[str], list[dict[str, Any]]]:
     if not path.is_file():
         raise ResultsError(f"no results at {path}: run `acp eval EXPERIMENT.yaml --out DIR` first")
     header, raw = read_raw(path)
-    return header, [
-        {c: _parse_cell(c, r.get(c) or "") for c in header}
-        for r in raw
-        if None not in r and all(v is not None for v in r.values())
-    ]
+    rows: list[dict[str, Any]] = []
+    for line, r in enumerate(raw, start=2):  # line 1 is the header
+        if None in r or any(v is None for v in r.values()):
+            continue  # a torn or broken row (repair drops it)
+        row: dict[str, Any] = {}
+        for c in header:
+            try:
+                row[c] = _parse_cell(c, r.get(c) or "")
+            except ValueError:
+                raise ResultsError(
+                    f"{path}, line {line}, column {c}: {short_repr(r.get(c))} is not a number"
+                ) from None
+        rows.append(row)
+    return header, rows
 
 
 def unique_rows(rows: Sequence[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[str]]:
@@ -353,7 +386,5 @@ def rewrite_without(path: Path, drop_ids: set[str]) -> int:
         cells = next(csv.reader(io.StringIO(ln)), [])
         if not cells or cells[0] not in drop_ids:
             keep.append(ln)
-    tmp = Path(path).with_suffix(".csv.tmp")
-    tmp.write_text("".join(keep), encoding="utf-8")
-    os.replace(tmp, path)
+    _replace_text(Path(path), "".join(keep))
     return len(lines) - len(keep)

@@ -219,6 +219,8 @@ def _existing(
     path = out_dir / EPISODES_FILE
     if not path.exists() or path.stat().st_size == 0:
         return set(), 0
+    if not resume and read_raw(path) == (columns, []):
+        return set(), 0  # a header and no episode (a run stopped before its first): no results
     if not resume:
         raise ResultsError(
             f"{path} already holds results: pass --resume to run only the "

@@ -315,3 +315,40 @@ def test_follower_options_are_validated_before_anything_runs(
     with pytest.raises(ExperimentError, match=rf"{option} must be a finite number > 0"):
         run_experiment(experiment, tmp_path / "r", progress=False)
     assert not (tmp_path / "r").exists()
+
+
+def test_a_header_only_results_file_does_not_block_a_plain_rerun(tmp_path: Path) -> None:
+    """What a run stopped before its first episode (e.g. the Ray hang of old) left behind."""
+    from acp_env.evaluation.results import columns_for
+
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "episodes.csv").write_text(",".join(columns_for([])) + "\n")
+    report = run_experiment(quick_experiment(1, max_time=1.0), out, workers=1, progress=False)
+    assert report.ran == 1
+    assert len(read_raw(out / "episodes.csv")[1]) == 1
+
+
+def test_a_non_numeric_cell_is_named_by_file_line_and_column(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    out = tmp_path / "run"
+    run_experiment(quick_experiment(2, max_time=1.0), out, workers=1, progress=False)
+    header, rows = read_raw(out / "episodes.csv")
+    rows[1]["steps"] = "lots"
+    with (out / "episodes.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, header, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+    assert main(["plot", str(out)]) == EXIT_BAD_INPUT
+    assert "episodes.csv, line 3, column steps: 'lots' is not a number" in capsys.readouterr().err
+
+
+def test_a_results_file_that_is_not_text_is_named(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "episodes.csv").write_bytes(b"\xff\xfe\x00binary")
+    assert main(["plot", str(out)]) == EXIT_BAD_INPUT
+    assert "episodes.csv is not UTF-8 text" in capsys.readouterr().err

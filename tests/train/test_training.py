@@ -182,9 +182,11 @@ def test_mixed_team_with_allocation_channel(small_scenario: ScenarioConfig, tmp_
     )
     policy = make_sb3_policy(env, model=result.model_path)
     assert policy.controlled == ["robot_1"] and policy.teammate is not None
-    assert policy.normalizer is not None and policy.raster is not None
+    assert policy.normalizer_file is not None and policy.raster is not None
+    assert policy.normalizer is None  # a pickle: unpickled when an episode starts (README)
     obs, infos = env.reset(seed=0)
     policy.reset(seed=0)
+    assert policy.normalizer is not None and not policy.normalizer.training
     actions = policy.act(obs, infos)
     assert set(actions) == {"robot_0", "robot_1"}
     assert all(a.shape == (2,) and a.dtype.name == "float32" for a in actions.values())
