@@ -334,7 +334,7 @@ def run_experiment(
         specs = [dataclasses.replace(s, wall_time_limit_s=episode_wall_time_s) for s in specs]
     out = Path(out_dir)
     make_results_folder(out)
-    with lock_folder(out), backend_session(backend, workers, address):
+    with lock_folder(out):
         # nothing is written before the folder is ours and the backend is up
         report = _run_locked(
             config,
@@ -418,57 +418,63 @@ def _run_locked(
     todo = [s for s in specs if s.episode_id not in done_ids]
     already = len(specs) - len(todo)
 
-    write_text_atomic(out / "experiment.yaml", text)
-    meta = _meta(out, config, text, columns, [s.episode_id for s in specs])
-    run_entry: dict[str, Any] = {
-        "started": _now(),
-        "backend": backend,
-        "address": address,
-        "workers": workers or (default_workers() if backend == "local" else None),
-        "to_run": len(todo),
-        "ran": 0,
-        "failed": 0,
-        "finished": None,
-        "interrupted": False,
-    }
-    meta["runs"].append(run_entry)
-    _write_json(out / "meta.json", meta)
+    # the backend comes up before anything is written (an unreachable Ray fails first), and
+    # only if there is something to run
+    with backend_session(backend if todo else "local", workers, address):
+        write_text_atomic(out / "experiment.yaml", text)
+        meta = _meta(out, config, text, columns, [s.episode_id for s in specs])
+        run_entry: dict[str, Any] = {
+            "started": _now(),
+            "backend": backend,
+            "address": address,
+            "workers": workers or (default_workers() if backend == "local" else None),
+            "to_run": len(todo),
+            "ran": 0,
+            "failed": 0,
+            "finished": None,
+            "interrupted": False,
+        }
+        meta["runs"].append(run_entry)
+        _write_json(out / "meta.json", meta)
 
-    report = RunReport(out, len(specs), already, 0, 0)
-    bar = _progress(len(specs), already, progress)
-    try:
-        with _sigterm_as_interrupt(), EpisodeLog(out / EPISODES_FILE, columns) as log:
-            outcomes = run_specs(todo, episode_fn, backend, workers, address)
-            try:
-                for outcome in outcomes:
-                    _save_trace(out, outcome)  # first, so that a row's trace is always there
-                    log.write(outcome.row)
-                    report.ran += 1
-                    if outcome.row.get("status") != "ok":
-                        report.failed += 1
-                        bar.write(
-                            f"episode {outcome.row.get('episode_id')} "
-                            f"({outcome.row.get('scenario')}, {outcome.row.get('method')}, "
-                            f"seed {outcome.row.get('seed')}) failed: "
-                            f"{outcome.row.get('message')}"
-                        )
-                    bar.set_postfix(failed=report.failed, refresh=False)
-                    bar.update(1)
-            finally:
-                close = getattr(outcomes, "close", None)
-                if close is not None:
-                    close()
-    except KeyboardInterrupt:
-        report.interrupted = True
-        raise RunInterrupted(report) from None
-    finally:
-        bar.close()
-        report.wall_time_s = time.perf_counter() - t_start
-        run_entry.update(
-            ran=report.ran, failed=report.failed, finished=_now(), interrupted=report.interrupted
-        )
-        with contextlib.suppress(OSError):  # e.g. a full disk: do not hide the first error
-            _write_json(out / "meta.json", meta)
+        report = RunReport(out, len(specs), already, 0, 0)
+        bar = _progress(len(specs), already, progress)
+        try:
+            with _sigterm_as_interrupt(), EpisodeLog(out / EPISODES_FILE, columns) as log:
+                outcomes = run_specs(todo, episode_fn, backend, workers, address)
+                try:
+                    for outcome in outcomes:
+                        _save_trace(out, outcome)  # first, so that a row's trace is always there
+                        log.write(outcome.row)
+                        report.ran += 1
+                        if outcome.row.get("status") != "ok":
+                            report.failed += 1
+                            bar.write(
+                                f"episode {outcome.row.get('episode_id')} "
+                                f"({outcome.row.get('scenario')}, {outcome.row.get('method')}, "
+                                f"seed {outcome.row.get('seed')}) failed: "
+                                f"{outcome.row.get('message')}"
+                            )
+                        bar.set_postfix(failed=report.failed, refresh=False)
+                        bar.update(1)
+                finally:
+                    close = getattr(outcomes, "close", None)
+                    if close is not None:
+                        close()
+        except KeyboardInterrupt:
+            report.interrupted = True
+            raise RunInterrupted(report) from None
+        finally:
+            bar.close()
+            report.wall_time_s = time.perf_counter() - t_start
+            run_entry.update(
+                ran=report.ran,
+                failed=report.failed,
+                finished=_now(),
+                interrupted=report.interrupted,
+            )
+            with contextlib.suppress(OSError):  # e.g. a full disk: do not hide the first error
+                _write_json(out / "meta.json", meta)
     return report
 
 
