@@ -122,11 +122,11 @@ def test_a_file_that_is_not_utf8_names_the_file(tmp_path: Path) -> None:
 
 
 def test_big_files_use_the_c_loader_when_installed() -> None:
-    from acp_env import config
+    from acp_env import yaml_io
 
     if getattr(yaml, "CSafeLoader", None) is None:
         pytest.skip("PyYAML without libyaml")
-    assert issubclass(config._SAFE_LOADER, yaml.CSafeLoader)
+    assert issubclass(yaml_io._SAFE_LOADER, yaml.CSafeLoader)
 
 
 def test_exponents_without_a_dot_are_numbers() -> None:
