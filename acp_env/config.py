@@ -155,10 +155,10 @@ class DoorConfig(_Frozen):
     width: float = Field(default=1.0, ge=0.4, le=10.0)
 
 
-MAX_RASTER_CELLS = 4_000_000
+MAX_RASTER_CELLS = 2048 * 2048
 """The most cells of the map raster (``map.cell_size``; the hospital's is 405 x 1812 = 0.73 M):
-a 100 x 100 m floor at 5 cm. Every cell costs about 20 bytes in every env (plus the planners'
-rasters), so this keeps one env of a large real floor under ~100 MB."""
+a 100 x 100 m floor at 5 cm, or 300 x 300 m at 15 cm, fits. An env with PF-DWAA peaks at ~70 bytes per
+cell: two_rooms at 1 cm (3.7 M cells) took 341 MB of RSS, the hospital at 5 cm 128 MB."""
 MAX_GRID_CELLS = 1_000_000
 """The most cells of the belief raster of the observation (``observation.cell``; float32 per
 robot per step) and of the histogram of the spatial entropy (``reward.entropy_cell``)."""
