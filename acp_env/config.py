@@ -21,6 +21,7 @@ import re
 import types
 from collections.abc import Mapping
 from importlib import resources
+from numbers import Integral, Real
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
@@ -74,7 +75,8 @@ class ScenarioError(ValueError):
 
 def _numbers_only(annotation: Any, value: Any, where: str) -> None:
     """Refuse what pydantic's lax mode would coerce into a number: ``true`` for a count,
-    ``"3"`` for 3, ``2.5`` for an integer; recurses into tuples and lists of numbers."""
+    ``"3"`` for 3, ``2.5`` (or ``3.0``) for an integer; recurses into tuples and lists of
+    numbers. NumPy scalars are numbers (``np.int64(3)`` is a count), NumPy booleans are not."""
     origin = get_origin(annotation)
     if origin in (tuple, list) and isinstance(value, list | tuple):
         args = [a for a in get_args(annotation) if a is not Ellipsis]
@@ -91,11 +93,11 @@ def _numbers_only(annotation: Any, value: Any, where: str) -> None:
         if value is not None and len(numbers) == 1 and not others:
             _numbers_only(numbers[0], value, where)
         return
-    if annotation is int and (isinstance(value, bool) or not isinstance(value, int)):
+    if annotation is int and (isinstance(value, bool) or not isinstance(value, Integral)):
         raise ValueError(
             f"{where}expected an integer, got {type(value).__name__} {short_repr(value)}"
         )
-    if annotation is float and (isinstance(value, bool) or not isinstance(value, int | float)):
+    if annotation is float and (isinstance(value, bool) or not isinstance(value, Real)):
         raise ValueError(
             f"{where}expected a number, got {type(value).__name__} {short_repr(value)}"
         )
@@ -157,8 +159,9 @@ class DoorConfig(_Frozen):
 
 MAX_RASTER_CELLS = 2048 * 2048
 """The most cells of the map raster (``map.cell_size``; the hospital's is 405 x 1812 = 0.73 M):
-a 100 x 100 m floor at 5 cm, or 300 x 300 m at 15 cm, fits. An env with PF-DWAA peaks at ~70 bytes per
-cell: two_rooms at 1 cm (3.7 M cells) took 341 MB of RSS, the hospital at 5 cm 128 MB."""
+a 100 x 100 m floor at 5 cm, or 300 x 300 m at 15 cm, fits. An env with PF-DWAA peaks at ~70
+bytes per cell (peak RSS of building the env, reset, PF-DWAA for 5 steps): two_rooms at 1 cm
+(3.7 M cells) 341 MB, the hospital at 5 cm 128 MB."""
 MAX_GRID_CELLS = 1_000_000
 """The most cells of the belief raster of the observation (``observation.cell``; float32 per
 robot per step) and of the histogram of the spatial entropy (``reward.entropy_cell``)."""

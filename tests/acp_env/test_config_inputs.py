@@ -102,9 +102,15 @@ def test_numbers_are_not_coerced(field: str, value: object, expected: str) -> No
         load_scenario("two_rooms", overrides={field: value})
 
 
-def test_integers_still_serve_as_floats() -> None:
+def test_integers_still_serve_as_floats_and_numpy_scalars_as_numbers() -> None:
     cfg = load_scenario("two_rooms", overrides={"robots.radius": 1, "robots.starts.0": [-18, -3]})
     assert cfg.robots.radius == 1.0 and cfg.robots.starts[0] == (-18.0, -3.0)
+    cfg = load_scenario(
+        "two_rooms", overrides={"robots.count": np.int64(3), "robots.radius": np.float32(0.25)}
+    )
+    assert cfg.robots.count == 3 and cfg.robots.radius == 0.25
+    with pytest.raises(ScenarioError, match="expected an integer, got bool"):
+        load_scenario("two_rooms", overrides={"robots.count": np.bool_(True)})
 
 
 @pytest.mark.parametrize("name", ["../experiments/smoke", "../../pyproject", "/etc/passwd"])
