@@ -157,6 +157,16 @@ def _data_rows(path: Path) -> int:
     return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
 
 
+def _as_from_a_shell() -> None:
+    """In the child before exec: SIGINT as from a shell (default disposition, not blocked).
+
+    An ignored or blocked SIGINT is inherited across exec; in full `make test` sessions the
+    child twice ran to the end (exit 0) after SIGINT, as it does when the signal is ignored or
+    blocked, while the test alone passed. This keeps the test independent of that state."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT])
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
 def test_an_interrupted_run_keeps_a_valid_file_and_resumes(tmp_path: Path, sig: int) -> None:
     exp = tmp_path / "exp.yaml"
@@ -180,6 +190,7 @@ def test_an_interrupted_run_keeps_a_valid_file_and_resumes(tmp_path: Path, sig: 
         stderr=subprocess.PIPE,
         text=True,
         env=env,
+        preexec_fn=_as_from_a_shell,
     )
     deadline = time.monotonic() + 60
     while _data_rows(out / "episodes.csv") < 3 and proc.poll() is None:
@@ -188,7 +199,8 @@ def test_an_interrupted_run_keeps_a_valid_file_and_resumes(tmp_path: Path, sig: 
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     if sig == signal.SIGINT:
-        assert proc.returncode == 130
+        state = (signal.getsignal(signal.SIGINT), signal.pthread_sigmask(signal.SIG_BLOCK, []))
+        assert proc.returncode == 130, f"pytest's SIGINT handler and mask: {state}"
         assert "interrupted" in err and "--resume" in err and "Traceback" not in err
     else:
         assert proc.returncode == -signal.SIGKILL
