@@ -17,19 +17,36 @@ from __future__ import annotations
 
 import copy
 import math
+import re
+import types
 from collections.abc import Mapping
 from importlib import resources
+from numbers import Integral, Real
 from pathlib import Path
-from typing import Annotated, Any, Literal, get_args, get_origin
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+from acp_env.yaml_io import safe_load_yaml, short_repr
 
 __all__ = [
+    "MAX_GRID_CELLS",
+    "MAX_RASTER_CELLS",
+    "MAX_SUBSTEPS",
     "CoordinationConfig",
     "DoorConfig",
     "EpisodeConfig",
     "FilterConfig",
+    "FrozenConfig",
     "MapConfig",
     "ObservationConfig",
     "RewardConfig",
@@ -44,7 +61,11 @@ __all__ = [
     "format_validation_error",
     "list_scenarios",
     "load_scenario",
+    "physics_substeps",
+    "raster_shape",
     "read_config_file",
+    "safe_load_yaml",
+    "validate_scenario",
 ]
 
 
@@ -52,8 +73,52 @@ class ScenarioError(ValueError):
     """A scenario (or override) is invalid; the message names each bad field and what it expects."""
 
 
-class _Frozen(BaseModel):
+def _numbers_only(annotation: Any, value: Any, where: str) -> None:
+    """Refuse what pydantic's lax mode would coerce into a number: ``true`` for a count,
+    ``"3"`` for 3, ``2.5`` (or ``3.0``) for an integer; recurses into tuples and lists of
+    numbers. NumPy scalars are numbers (``np.int64(3)`` is a count), NumPy booleans are not."""
+    origin = get_origin(annotation)
+    if origin in (tuple, list) and isinstance(value, list | tuple):
+        args = [a for a in get_args(annotation) if a is not Ellipsis]
+        for k, item in enumerate(value):
+            if args:
+                _numbers_only(args[min(k, len(args) - 1)], item, f"{where}item {k}: ")
+        return
+    if origin is Annotated:
+        _numbers_only(get_args(annotation)[0], value, where)
+        return
+    if origin in (Union, types.UnionType):  # e.g. ``int | None``: check against the number
+        numbers = [a for a in get_args(annotation) if a in (int, float)]
+        others = [a for a in get_args(annotation) if a not in (int, float, type(None))]
+        if value is not None and len(numbers) == 1 and not others:
+            _numbers_only(numbers[0], value, where)
+        return
+    if annotation is int and (isinstance(value, bool) or not isinstance(value, Integral)):
+        raise ValueError(
+            f"{where}expected an integer, got {type(value).__name__} {short_repr(value)}"
+        )
+    if annotation is float and (isinstance(value, bool) or not isinstance(value, Real)):
+        raise ValueError(
+            f"{where}expected a number, got {type(value).__name__} {short_repr(value)}"
+        )
+
+
+class FrozenConfig(BaseModel):
+    """Base of every config block (scenario, experiment, training): frozen, unknown keys
+    forbidden, and numeric fields take numbers only (:func:`_numbers_only`)."""
+
     model_config = ConfigDict(frozen=True, extra="forbid")
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _strict_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        """Numeric fields take numbers only (YAML ``true`` or ``"3"`` are errors, not 1 and 3)."""
+        if info.field_name is not None:
+            _numbers_only(cls.model_fields[info.field_name].annotation, value, "")
+        return value
+
+
+_Frozen = FrozenConfig
 
 
 Metres = Annotated[float, Field(allow_inf_nan=False)]
@@ -92,6 +157,21 @@ class DoorConfig(_Frozen):
     width: float = Field(default=1.0, ge=0.4, le=10.0)
 
 
+MAX_RASTER_CELLS = 2048 * 2048
+"""The most cells of the map raster (``map.cell_size``; the hospital's is 405 x 1812 = 0.73 M):
+a 100 x 100 m floor at 5 cm, or 300 x 300 m at 15 cm, fits. An env with PF-DWAA peaks at ~70
+bytes per cell (peak RSS of building the env, reset, PF-DWAA for 5 steps): two_rooms at 1 cm
+(3.7 M cells) 341 MB, the hospital at 5 cm 128 MB."""
+MAX_GRID_CELLS = 1_000_000
+"""The most cells of the belief raster of the observation (``observation.cell``; float32 per
+robot per step) and of the histogram of the spatial entropy (``reward.entropy_cell``)."""
+
+
+def raster_shape(extent_x: float, extent_y: float, cell: float) -> tuple[int, int]:
+    """(rows, cols) of a raster of ``cell`` [m] over ``extent_x`` x ``extent_y`` [m]."""
+    return math.ceil(extent_y / cell), math.ceil(extent_x / cell)
+
+
 class MapConfig(_Frozen):
     rooms: list[RoomConfig] = Field(min_length=1)
     doors: list[DoorConfig] = Field(default_factory=list)
@@ -110,7 +190,34 @@ class MapConfig(_Frozen):
                     raise ValueError(f"doors[{k}].rooms: unknown room '{name}', rooms are {names}")
             if door.rooms[0] == door.rooms[1]:
                 raise ValueError(f"doors[{k}].rooms: a door joins two different rooms")
+            for j, other in enumerate(self.doors[:k]):
+                if set(other.rooms) == set(door.rooms) and (
+                    abs(other.at - door.at) < 0.5 * (other.width + door.width)
+                ):
+                    raise ValueError(
+                        f"doors[{k}] overlaps doors[{j}]: both join {sorted(door.rooms)} at "
+                        f"{door.at} and {other.at} (widths {door.width}, {other.width}); "
+                        "merge them into one door or move one"
+                    )
+        rows, cols = raster_shape(*self.extent, self.cell_size)
+        if rows * cols > MAX_RASTER_CELLS:
+            raise ValueError(
+                f"the map raster would have {rows} x {cols} = {rows * cols:,} cells "
+                f"({self.extent[0]:.4g} x {self.extent[1]:.4g} m of rooms and walls at "
+                f"cell_size {self.cell_size} m); at most {MAX_RASTER_CELLS:,}: use a larger "
+                "map.cell_size or a smaller map"
+            )
         return self
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """Width and height [m] of the rooms and their walls: what the rasters cover."""
+        t = self.wall_thickness
+        x0 = min(r.x[0] for r in self.rooms) - t
+        x1 = max(r.x[1] for r in self.rooms) + t
+        y0 = min(r.y[0] for r in self.rooms) - t
+        y1 = max(r.y[1] for r in self.rooms) + t
+        return x1 - x0, y1 - y0
 
 
 class RobotsConfig(_Frozen):
@@ -167,10 +274,41 @@ class CoordinationConfig(_Frozen):
         return self
 
 
+MAX_SUBSTEPS = 3000
+"""The most physics sub-steps per env step :func:`physics_substeps` may choose; a scenario that
+would need more is refused, naming the fields."""
+
+
+def physics_substeps(
+    requested: int, max_speed: float, dt: float, radius: float, wall_thickness: float
+) -> int:
+    """Sub-steps per env step: ``requested`` or more, so that a robot at ``max_speed`` [m/s]
+    (the env scales commands to at most that speed, and robots push one another no faster)
+    covers at most ``min(radius, wall_thickness) / 2`` [m] in one sub-step of ``dt`` [s]. A
+    contact is found only once shapes overlap, so a robot sinks into a wall by up to one
+    sub-step of travel before it is pushed back: this keeps its centre out of every wall (and
+    robot-only barrier).
+
+    Raises ``ValueError`` naming the fields when that takes more than :data:`MAX_SUBSTEPS`.
+    """
+    step_m = 0.5 * min(radius, wall_thickness)
+    travel_m = max_speed * dt
+    needed = math.ceil(travel_m / step_m * (1.0 - 1e-9))
+    if needed > MAX_SUBSTEPS:
+        raise ValueError(
+            f"robots.max_speed = {max_speed} m/s over episode.dt = {dt} s moves a robot up to "
+            f"{travel_m:.3g} m per env step, which needs {needed} physics sub-steps to keep it "
+            f"out of walls (one may cover min(robots.radius, map.wall_thickness) / 2 = "
+            f"{step_m:.3g} m); at most {MAX_SUBSTEPS}: lower robots.max_speed or episode.dt, "
+            "or give the robots a larger robots.radius"
+        )
+    return max(requested, needed)
+
+
 class EpisodeConfig(_Frozen):
     mode: Literal["clear", "find", "track"] = "clear"
     dt: float = Field(default=0.2, gt=0.0, le=5.0)  # env step = PF period [s]
-    physics_substeps: int = Field(default=4, ge=1, le=100)
+    physics_substeps: int = Field(default=4, ge=1, le=100)  # the fewest; see physics_substeps()
     max_time: float = Field(default=600.0, gt=0.0, le=1e6)  # truncation [s]
     clear_threshold: float = Field(
         default=0.01, gt=0.0, lt=1.0
@@ -220,6 +358,24 @@ class ScenarioConfig(_Frozen):
                 raise ValueError(
                     f"target.start_rooms: unknown room '{name}', rooms are {sorted(rooms)}"
                 )
+        for field, cell in (
+            ("observation.cell", self.observation.cell),
+            ("reward.entropy_cell", self.reward.entropy_cell),
+        ):
+            rows, cols = raster_shape(*self.map.extent, cell)
+            if rows * cols > MAX_GRID_CELLS:
+                raise ValueError(
+                    f"{field} = {cell} m makes a {rows} x {cols} = {rows * cols:,} cell grid "
+                    f"over the {self.map.extent[0]:.4g} x {self.map.extent[1]:.4g} m map; at "
+                    f"most {MAX_GRID_CELLS:,}: use a larger {field}"
+                )
+        physics_substeps(
+            self.episode.physics_substeps,
+            self.robots.max_speed,
+            self.episode.dt,
+            self.robots.radius,
+            self.map.wall_thickness,
+        )
         r = self.robots.radius
         accessible = [room for room in self.map.rooms if room.accessible]
         starts = self.robots.starts[: self.robots.count]
@@ -320,7 +476,8 @@ def format_validation_error(
     for e in err.errors():
         loc = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in e["loc"]).lstrip(".")
         msg = e["msg"].removeprefix("Value error, ")
-        got = "" if e["type"] in {"value_error", "missing"} else f" (got {e.get('input')!r})"
+        shown = short_repr(e.get("input"))
+        got = "" if e["type"] in {"value_error", "missing"} else f" (got {shown})"
         keys = (
             _block_keys(model, e["loc"][:-1]) if model and e["type"] == "extra_forbidden" else None
         )
@@ -330,30 +487,45 @@ def format_validation_error(
     return "\n".join(lines)
 
 
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+
+
 def read_config_file(
     source: str | Path, folder: str, kind: str, error: type[ValueError]
 ) -> tuple[Path, str, Mapping[str, Any]]:
     """Find a config by shipped name (``configs/<folder>/<name>.yaml``) or ``.yaml`` path and
     parse it; returns ``(path, text, data)``. Every failure is an ``error`` naming the file:
-    an unknown name (listing the shipped ones), a missing file, bad YAML, not a mapping.
+    an unknown name (listing the shipped ones; a name is letters, digits, ``_ . -``, so
+    ``../x`` is no way out of ``configs/``), a missing or unreadable file, text that is not
+    UTF-8, bad YAML, an alias bomb (:func:`safe_load_yaml`), not a mapping.
     ``kind`` names the config in messages ("scenario", "experiment", "train config").
     """
     path = Path(source)
     if path.suffix not in {".yaml", ".yml"}:
         path = config_dir() / folder / f"{source}.yaml"
-        if not path.is_file():
+        if not _NAME.fullmatch(str(source)) or not path.is_file():
             shipped = sorted(p.stem for p in (config_dir() / folder).glob("*.yaml"))
             raise error(
                 f"unknown {kind} '{source}': shipped {kind}s are {shipped}, or give a "
                 "path to a .yaml file"
             )
     elif not path.is_file():
-        raise error(f"{kind} file not found: {path}")
-    text = path.read_text(encoding="utf-8")
+        folder_note = " (it is a folder)" if path.is_dir() else ""
+        raise error(f"{kind} file not found: {path}{folder_note}")
     try:
-        data = yaml.safe_load(text)
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(
+            f"{kind} file {path} is not UTF-8 text (byte {exc.start}: {exc.reason})"
+        ) from None
+    except OSError as exc:
+        raise error(f"{kind} file {path} cannot be read: {exc.strerror or exc}") from None
+    try:
+        data = safe_load_yaml(text)
     except yaml.YAMLError as exc:
         raise error(f"{kind} file {path} is not valid YAML: {exc}") from None
+    except ValueError as exc:
+        raise error(f"{kind} file {path} is refused: {exc}") from None
     if data is None:
         data = {}
     if not isinstance(data, Mapping):
@@ -380,6 +552,14 @@ def load_scenario(
     else:
         path, _, data = read_config_file(scenario, "scenarios", "scenario", ScenarioError)
         label = f"scenario '{data.get('name', path.stem)}'"
+    return validate_scenario(data, overrides, label)
+
+
+def validate_scenario(
+    data: Mapping[str, Any], overrides: Mapping[str, Any] | None = None, label: str = "scenario"
+) -> ScenarioConfig:
+    """Validate raw scenario data (as read from a file) with dotted ``overrides`` applied;
+    :class:`ScenarioError` messages start with ``label``."""
     raw = apply_overrides(data, overrides)
     try:
         return ScenarioConfig.model_validate(raw)

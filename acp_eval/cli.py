@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from acp_env.cli import EXIT_ENVIRONMENT
+
 __all__ = ["register"]
 
 
@@ -26,6 +28,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
             resume=args.resume,
             retry_errors=args.retry_errors,
             traces=True if args.traces else None,
+            episode_wall_time_s=args.episode_timeout,
             progress=not args.no_progress,
             finish=not args.no_plots,
         )
@@ -39,7 +42,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         return 130
     except BackendError as exc:
         print(f"acp eval: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_ENVIRONMENT
     print(
         f"acp eval: {report.ran} episode(s) run ({report.failed} failed), "
         f"{report.already_done} already done, {report.total} in the experiment; "
@@ -66,6 +69,12 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from acp_eval.summary import write_summary
 
     out = Path(args.dir)
+    if not out.is_dir():
+        raise ValueError(
+            f"{out} is not a results folder"
+            + (" (it is a file)" if out.exists() else "")
+            + ": give the --out folder of `acp eval`"
+        )
     csv_path, md_path = write_summary(out)
     written = plot_all(out)
     print(f"acp plot: {csv_path}, {md_path}")
@@ -88,7 +97,9 @@ def _add_eval(sub: Any) -> None:
         "configs/experiments/ or a shipped name) into DIR: "
         "episodes.csv, summary.csv/.md and plots/.",
         epilog="Exit status: 0 all episodes ran, 1 some episodes failed (they are "
-        "recorded with status=error), 2 bad input, 130 interrupted.",
+        "recorded with status=error), 2 bad input (including a --out folder another run "
+        "holds), 3 the machine failed (disk full, read-only folder, a worker or the Ray "
+        "cluster died), 130 interrupted.",
     )
     p.add_argument("experiment", help="experiment YAML path or shipped name (e.g. smoke)")
     p.add_argument("--out", required=True, metavar="DIR", help="results folder")
@@ -131,6 +142,14 @@ def _add_eval(sub: Any) -> None:
         action="store_true",
         help="skip the summary, the snapshot and the plots (`acp plot DIR` draws "
         "the summary and the plots later)",
+    )
+    p.add_argument(
+        "--episode-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wall-time limit of one episode [s]: one past it is recorded as an error "
+        "(overrides the experiment's episode_wall_time_s)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_eval)

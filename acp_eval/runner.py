@@ -16,6 +16,10 @@ The results folder ``DIR``:
 ``plots/*.png``          the figures (:mod:`~acp_eval.plots`)
 =======================  ========================================================================
 
+One run per folder: the run holds an exclusive lock on ``DIR/.lock`` from the first write to
+the last (:func:`~acp_eval.results.lock_folder`); a second ``acp eval`` on the same
+folder is refused. Nothing is written before the lock is held and the backend is up.
+
 Order of work: validate everything first (the experiment, every scenario variant, every method
 with its options: a bad one is an :class:`ExperimentError` before any episode runs), write the
 experiment and the metadata, run the episodes not yet in ``episodes.csv`` (``resume``), append
@@ -49,7 +53,7 @@ from typing import Any
 import yaml
 
 import acp_env
-from acp_eval.backends import EpisodeFn, default_workers, run_specs
+from acp_eval.backends import EpisodeFn, backend_session, default_workers, run_specs
 from acp_eval.config import ExperimentConfig, ExperimentError, load_experiment
 from acp_eval.episode import EpisodeOutcome, run_spec
 from acp_eval.results import (
@@ -57,6 +61,7 @@ from acp_eval.results import (
     EpisodeLog,
     ResultsError,
     columns_for,
+    lock_folder,
     read_raw,
     repair,
     rewrite_without,
@@ -66,6 +71,7 @@ from acp_eval.specs import EpisodeSpec, expand
 __all__ = ["RunInterrupted", "RunReport", "check_methods", "prepare", "run_experiment"]
 
 TRACES_DIR = "traces"
+MAX_WORKERS_PER_CORE = 4  # --workers above this many per core is refused (local backend)
 
 
 @dataclass
@@ -188,10 +194,20 @@ def _meta(
     }
 
 
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``path`` through a sibling ``.tmp`` file and a rename; on failure (a full disk)
+    the ``.tmp`` is removed and ``path`` is left as it was."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def _write_json(path: Path, data: Any) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    tmp.replace(path)
+    write_text_atomic(path, json.dumps(data, indent=2) + "\n")
 
 
 def _existing(
@@ -204,6 +220,8 @@ def _existing(
     path = out_dir / EPISODES_FILE
     if not path.exists() or path.stat().st_size == 0:
         return set(), 0
+    if not resume and read_raw(path) == (columns, []):
+        return set(), 0  # a header and no episode (a run stopped before its first): no results
     if not resume:
         raise ResultsError(
             f"{path} already holds results: pass --resume to run only the "
@@ -234,8 +252,12 @@ def _save_trace(out_dir: Path, outcome: EpisodeOutcome) -> None:
     folder.mkdir(exist_ok=True)
     target = folder / f"{outcome.row['episode_id']}.npz"
     tmp = folder / f"{outcome.row['episode_id']}.tmp.npz"
-    np.savez_compressed(tmp, allow_pickle=False, **outcome.trace)
-    tmp.replace(target)
+    try:
+        np.savez_compressed(tmp, allow_pickle=False, **outcome.trace)
+        tmp.replace(target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 @contextlib.contextmanager
@@ -313,26 +335,96 @@ def run_experiment(
     finish: bool = True,
     episode_fn: EpisodeFn = run_spec,
     base_dir: Path | None = None,
+    episode_wall_time_s: float | None = None,
 ) -> RunReport:
     """Run every episode of ``experiment`` not yet in ``out_dir/episodes.csv``.
 
     ``workers``: local processes (default: the cores) or Ray tasks in flight (default: the
     cluster's CPUs). ``resume``: keep the rows there and run the rest (without it an existing
     results file is an error); ``retry_errors``: with ``resume``, run failed episodes again.
-    ``traces`` overrides the experiment's ``traces``. ``finish``: write the summary, the
-    snapshot and the plots at the end. ``episode_fn`` runs one spec (tests inject failures).
+    ``traces`` overrides the experiment's ``traces``, ``episode_wall_time_s`` [s] its
+    per-episode wall-time limit (an episode past it is recorded as an error). ``finish``:
+    write the summary, the snapshot and the plots at the end. ``episode_fn`` runs one spec
+    (tests inject failures).
 
     Raises :class:`ExperimentError` / :class:`ResultsError` for bad input before anything runs,
     :class:`RunInterrupted` on Ctrl-C or SIGTERM.
     """
     t_start = time.perf_counter()
-    if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
+    check_workers(workers, backend)
     config, specs, text = prepare(experiment, base_dir)
     if traces is not None:
         specs = [dataclasses.replace(s, traces=traces) for s in specs]
+    if episode_wall_time_s is not None:
+        if not episode_wall_time_s > 0:
+            raise ValueError(f"--episode-timeout must be > 0 s, got {episode_wall_time_s}")
+        specs = [dataclasses.replace(s, wall_time_limit_s=episode_wall_time_s) for s in specs]
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    make_results_folder(out)
+    with lock_folder(out):
+        # nothing is written before the folder is ours and the backend is up
+        report = _run_locked(
+            config,
+            specs,
+            text,
+            out,
+            workers,
+            backend,
+            address,
+            resume,
+            retry_errors,
+            progress,
+            episode_fn,
+            t_start,
+        )
+        if finish:
+            finish_results(out, config, specs, progress)
+    report.wall_time_s = time.perf_counter() - t_start
+    return report
+
+
+def check_workers(workers: int | None, backend: str) -> None:
+    """``workers`` must be >= 1 and, on the local backend, at most
+    :data:`MAX_WORKERS_PER_CORE` × the cores (each worker is a process with an env)."""
+    if workers is None:
+        return
+    if workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {workers}")
+    limit = MAX_WORKERS_PER_CORE * default_workers()
+    if backend == "local" and workers > limit:
+        raise ValueError(
+            f"--workers {workers} is more than {MAX_WORKERS_PER_CORE} x the "
+            f"{default_workers()} core(s) of this machine (at most {limit}); each worker is "
+            "a process running one episode"
+        )
+
+
+def make_results_folder(out: Path) -> None:
+    """Create ``out`` and its parents; a path that cannot be a folder is a
+    :class:`ResultsError` (bad input), any other ``OSError`` (read-only, no space) propagates."""
+    if out.exists() and not out.is_dir():
+        raise ResultsError(f"--out {out} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise ResultsError(f"--out {out}: a parent of this path is a file, not a folder") from None
+
+
+def _run_locked(
+    config: ExperimentConfig,
+    specs: list[EpisodeSpec],
+    text: str,
+    out: Path,
+    workers: int | None,
+    backend: str,
+    address: str | None,
+    resume: bool,
+    retry_errors: bool,
+    progress: bool,
+    episode_fn: EpisodeFn,
+    t_start: float,
+) -> RunReport:
+    """The run proper, in a folder this process holds the lock of."""
     columns = columns_for(config.grid)
     done_ids, repaired = _existing(out, columns, resume, retry_errors)
     if repaired:
@@ -353,60 +445,63 @@ def run_experiment(
     todo = [s for s in specs if s.episode_id not in done_ids]
     already = len(specs) - len(todo)
 
-    (out / "experiment.yaml").write_text(text, encoding="utf-8")
-    meta = _meta(out, config, text, columns, [s.episode_id for s in specs])
-    run_entry: dict[str, Any] = {
-        "started": _now(),
-        "backend": backend,
-        "address": address,
-        "workers": workers or (default_workers() if backend == "local" else None),
-        "to_run": len(todo),
-        "ran": 0,
-        "failed": 0,
-        "finished": None,
-        "interrupted": False,
-    }
-    meta["runs"].append(run_entry)
-    _write_json(out / "meta.json", meta)
-
-    report = RunReport(out, len(specs), already, 0, 0)
-    bar = _progress(len(specs), already, progress)
-    try:
-        with _sigterm_as_interrupt(), EpisodeLog(out / EPISODES_FILE, columns) as log:
-            outcomes = run_specs(todo, episode_fn, backend, workers, address)
-            try:
-                for outcome in outcomes:
-                    _save_trace(out, outcome)  # first, so that a row's trace is always there
-                    log.write(outcome.row)
-                    report.ran += 1
-                    if outcome.row.get("status") != "ok":
-                        report.failed += 1
-                        bar.write(
-                            f"episode {outcome.row.get('episode_id')} "
-                            f"({outcome.row.get('scenario')}, {outcome.row.get('method')}, "
-                            f"seed {outcome.row.get('seed')}) failed: "
-                            f"{outcome.row.get('message')}"
-                        )
-                    bar.set_postfix(failed=report.failed, refresh=False)
-                    bar.update(1)
-            finally:
-                close = getattr(outcomes, "close", None)
-                if close is not None:
-                    close()
-    except KeyboardInterrupt:
-        report.interrupted = True
-        raise RunInterrupted(report) from None
-    finally:
-        bar.close()
-        report.wall_time_s = time.perf_counter() - t_start
-        run_entry.update(
-            ran=report.ran, failed=report.failed, finished=_now(), interrupted=report.interrupted
-        )
+    # the backend comes up before anything is written (an unreachable Ray fails first), and
+    # only if there is something to run
+    with backend_session(backend if todo else "local", workers, address):
+        write_text_atomic(out / "experiment.yaml", text)
+        meta = _meta(out, config, text, columns, [s.episode_id for s in specs])
+        run_entry: dict[str, Any] = {
+            "started": _now(),
+            "backend": backend,
+            "address": address,
+            "workers": workers or (default_workers() if backend == "local" else None),
+            "to_run": len(todo),
+            "ran": 0,
+            "failed": 0,
+            "finished": None,
+            "interrupted": False,
+        }
+        meta["runs"].append(run_entry)
         _write_json(out / "meta.json", meta)
 
-    if finish:
-        finish_results(out, config, specs, progress)
-    report.wall_time_s = time.perf_counter() - t_start
+        report = RunReport(out, len(specs), already, 0, 0)
+        bar = _progress(len(specs), already, progress)
+        try:
+            with _sigterm_as_interrupt(), EpisodeLog(out / EPISODES_FILE, columns) as log:
+                outcomes = run_specs(todo, episode_fn, backend, workers, address)
+                try:
+                    for outcome in outcomes:
+                        _save_trace(out, outcome)  # first, so that a row's trace is always there
+                        log.write(outcome.row)
+                        report.ran += 1
+                        if outcome.row.get("status") != "ok":
+                            report.failed += 1
+                            bar.write(
+                                f"episode {outcome.row.get('episode_id')} "
+                                f"({outcome.row.get('scenario')}, {outcome.row.get('method')}, "
+                                f"seed {outcome.row.get('seed')}) failed: "
+                                f"{outcome.row.get('message')}"
+                            )
+                        bar.set_postfix(failed=report.failed, refresh=False)
+                        bar.update(1)
+                finally:
+                    close = getattr(outcomes, "close", None)
+                    if close is not None:
+                        close()
+        except KeyboardInterrupt:
+            report.interrupted = True
+            raise RunInterrupted(report) from None
+        finally:
+            bar.close()
+            report.wall_time_s = time.perf_counter() - t_start
+            run_entry.update(
+                ran=report.ran,
+                failed=report.failed,
+                finished=_now(),
+                interrupted=report.interrupted,
+            )
+            with contextlib.suppress(OSError):  # e.g. a full disk: do not hide the first error
+                _write_json(out / "meta.json", meta)
     return report
 
 
