@@ -26,9 +26,12 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 __all__ = [
+    "BeliefConfig",
+    "CommsConfig",
     "CoordinationConfig",
     "DoorConfig",
     "EpisodeConfig",
+    "FailureConfig",
     "FilterConfig",
     "MapConfig",
     "ObservationConfig",
@@ -113,6 +116,13 @@ class MapConfig(_Frozen):
         return self
 
 
+class FailureConfig(_Frozen):
+    """A robot that stops working at a given time: it stops acting, sensing and sending."""
+
+    robot: int = Field(ge=0, le=15)  # 0-based robot index
+    at_s: float = Field(ge=0.0, allow_inf_nan=False)  # simulated time of the failure [s]
+
+
 class RobotsConfig(_Frozen):
     count: int = Field(default=4, ge=1, le=16)
     radius: float = Field(default=0.3, ge=0.05, le=1.0)  # [m]
@@ -120,6 +130,8 @@ class RobotsConfig(_Frozen):
     mass: float = Field(default=10.0, gt=0.0, le=1000.0)  # [kg]
     max_force: float = Field(default=400.0, gt=0.0, le=1e5)  # [N] drive force limit
     starts: list[Point] = Field(min_length=1)  # [m]; the first `count` are used
+    failures: list[FailureConfig] = Field(default_factory=list)  # scheduled failures
+    failure_rate: float = Field(default=0.0, ge=0.0, le=1.0)  # random failures per robot [1/s]
 
 
 class TargetConfig(_Frozen):
@@ -194,6 +206,27 @@ class ObservationConfig(_Frozen):
     cell: float = Field(default=0.5, ge=0.05, le=5.0)  # belief raster cell [m]
 
 
+class BeliefConfig(_Frozen):
+    """Who holds the belief: one filter fed by every reading at once (``shared``, the paper's
+    central server) or one filter per robot fed over the simulated network (``decentralised``)."""
+
+    mode: Literal["shared", "decentralised"] = "shared"
+
+
+class CommsConfig(_Frozen):
+    """The simulated network of the ``decentralised`` belief (see :mod:`acp_env.comms`)."""
+
+    range: float = Field(default=math.inf, gt=0.0)  # link range [m]; inf = no limit
+    line_of_sight: bool = False  # walls block links
+    period: float = Field(default=0.2, gt=0.0, le=3600.0)  # between broadcasts [s]
+    latency: float = Field(default=0.0, ge=0.0, le=3600.0)  # send to delivery [s]
+    drop: float = Field(default=0.0, ge=0.0, le=1.0)  # probability a message is lost
+    bandwidth: int = Field(default=100, ge=1, le=1_000_000)  # readings or particles per message
+    fusion: Literal["readings", "particles"] = "readings"
+    window: float = Field(default=4.0, ge=0.0, le=3600.0)  # replay window of late readings [s]
+    timeout: float = Field(default=3.0, gt=0.0, le=3600.0)  # unheard this long = failed [s]
+
+
 class ScenarioConfig(_Frozen):
     name: str = "custom"
     description: str = ""
@@ -206,6 +239,15 @@ class ScenarioConfig(_Frozen):
     episode: EpisodeConfig = EpisodeConfig()
     reward: RewardConfig = RewardConfig()
     observation: ObservationConfig = ObservationConfig()
+    belief: BeliefConfig = BeliefConfig()
+    comms: CommsConfig = CommsConfig()
+
+    @model_validator(mode="after")
+    def _network_checks(self) -> ScenarioConfig:
+        _check_failures(self.robots)
+        if self.belief.mode == "decentralised":
+            _check_comms_timing(self.comms, self.episode.dt)
+        return self
 
     @model_validator(mode="after")
     def _cross_checks(self) -> ScenarioConfig:
@@ -240,6 +282,31 @@ class ScenarioConfig(_Frozen):
                         f"(centres closer than 2 x radius = {2 * r} m)"
                     )
         return self
+
+
+def _check_failures(robots: RobotsConfig) -> None:
+    seen: set[int] = set()
+    for k, failure in enumerate(robots.failures):
+        if failure.robot >= robots.count:
+            raise ValueError(
+                f"robots.failures[{k}].robot = {failure.robot} but robots.count is "
+                f"{robots.count}: robots are numbered 0 to {robots.count - 1}"
+            )
+        if failure.robot in seen:
+            raise ValueError(
+                f"robots.failures[{k}]: robot {failure.robot} is listed twice (a robot fails once)"
+            )
+        seen.add(failure.robot)
+
+
+def _check_comms_timing(comms: CommsConfig, dt: float) -> None:
+    """Broadcasts happen on env steps: ``period`` must be a whole number of steps."""
+    steps = comms.period / dt
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps) or round(steps) < 1:
+        raise ValueError(
+            f"comms.period = {comms.period} s must be a whole multiple of episode.dt = {dt} s "
+            "(robots broadcast on env steps)"
+        )
 
 
 # --------------------------------------------------------------------------- loading

@@ -27,7 +27,9 @@ from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
 from acp_env.belief import ParticleFilter
+from acp_env.belief_sources import make_belief_source
 from acp_env.config import MapConfig, ScenarioConfig
+from acp_env.failures import FailureSchedule
 from acp_env.maps import FloorPlan
 from acp_env.observations import ObservationBuilder
 from acp_env.sensors import RFIDSensor
@@ -166,30 +168,34 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             raise RuntimeError("step() called on a finished episode: call reset() first")
         velocities = self._velocities(actions)
         t0 = time.perf_counter()
+        failed = self._fail_robots(velocities)
         rr, rw = self.world.step(velocities)
         self.target.step(self.dt, self._rng)
         self._sense()
-        self.belief.step(self.robot_positions, self._readings, self.sensor, self._rng)
+        self._beliefs.step(self.steps, self.robot_positions, self._readings, self.alive, self._rng)
         self.sim_time += self.dt
         self.steps += 1
         reward = self._reward(rr, rw)
         terminated = self._is_terminated()
         truncated = not terminated and self.sim_time >= self.max_time - 1e-9
+        ended = terminated or truncated or not self.alive.any()
         self._track()
         self._collisions += np.array([rr.sum() // 2, rw.sum()])
         self._wall_time += time.perf_counter() - t0
         obs = self._observe()
-        infos = {a: self._agent_info(i, rr, rw) for i, a in enumerate(self.agents)}
-        if terminated or truncated:
+        infos = {a: self._agent_info(self._index[a], rr, rw) for a in self.agents}
+        if ended:
             metrics = self.episode_metrics()
             for info in infos.values():
                 info["episode"] = metrics
         agents = self.agents
-        rewards = dict.fromkeys(agents, reward)
-        terminations = dict.fromkeys(agents, terminated)
+        rewards = {a: float(reward[self._index[a]]) for a in agents}
+        terminations = {a: terminated or bool(failed[self._index[a]]) for a in agents}
         truncations = dict.fromkeys(agents, truncated)
-        if terminated or truncated:
+        if ended:
             self.agents = []
+        elif failed.any():
+            self.agents = [a for a in agents if self.alive[self._index[a]]]
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terminations, truncations, infos
@@ -246,6 +252,23 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         """(2,) true target position [m]. Privileged: for evaluation and rendering only."""
         return self.target.position.copy()
 
+    @property
+    def beliefs(self) -> list[ParticleFilter]:
+        """The filter each robot plans and is rewarded on, ``beliefs[i]`` for ``robot_i``.
+
+        ``belief.mode: shared``: the shared filter ``belief`` for every robot;
+        ``decentralised``: each robot's own filter (``belief`` is then the oracle).
+        """
+        return self._beliefs.filters
+
+    def believed_alive(self, i: int) -> NDArray[np.bool_]:
+        """(m,) bool: the robots that robot i believes are working (itself included).
+
+        Shared belief: the truth. Decentralised: the teammates it heard from within
+        ``comms.timeout`` seconds.
+        """
+        return self._beliefs.believed_alive(i)
+
     def annotate(self, **annotations: Any) -> None:
         """Drawing hook for policies; known keys (all optional, replaced when given):
 
@@ -274,6 +297,10 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             cfg.filter.resample,
             cfg.filter.ess_threshold,
         )
+        self._beliefs = make_belief_source(cfg, self.floorplan, self.sensor, self.belief, rng)
+        self._failures = FailureSchedule(cfg.robots, cfg.episode.dt)
+        self.alive = np.ones(self.n_robots, dtype=bool)  # robots that have not failed
+        self._first_failure: float | None = None
         self.sim_time = 0.0  # [s]
         self.steps = 0
         self._readings = np.zeros(self.n_robots, dtype=bool)
@@ -285,6 +312,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self._wall_time = 0.0
         self._accessible_mass = self.belief.accessible_mass()
         self._entropy = self.belief.spatial_entropy(cfg.reward.entropy_cell)
+        self._robot_mass, self._robot_entropy = self._robot_summaries()
+        self._robot_completion: list[float | None] = [None] * self.n_robots
         self.annotations = {}
 
     def _velocities(self, actions: Mapping[AgentID, Any]) -> NDArray[np.float64]:
@@ -331,26 +360,58 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         v[speed > 1.0] /= speed[speed > 1.0, None]
         return v * self.config.robots.max_speed
 
+    def _fail_robots(self, velocities: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Robots failing at this step (m,) bool; failed robots brake (zero velocity)."""
+        if not self._failures.active:
+            return np.zeros(self.n_robots, dtype=bool)
+        failed = self._failures.due(self.sim_time, self.alive, self._rng)
+        if failed.any() and self._first_failure is None:
+            self._first_failure = self.sim_time
+        self.alive &= ~failed
+        velocities[~self.alive] = 0.0
+        return failed
+
     def _sense(self) -> None:
         target = self.target.position
         for i, xy in enumerate(self.world.positions):
             self._readings[i], self._detections[i] = self.sensor.sample(xy, target, self._rng)
+        self._readings &= self.alive  # a failed robot reads nothing (its draw keeps the stream)
+        self._detections &= self.alive
         if self._detections.any() and self._first_detection is None:
             self._first_detection = self.sim_time + self.dt
 
-    def _reward(self, rr: NDArray[np.int64], rw: NDArray[np.int64]) -> float:
+    def _robot_summaries(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(m,) accessible mass and (m,) spatial entropy [nats] of each robot's belief."""
+        if self._beliefs.shared:
+            return (
+                np.full(self.n_robots, self._accessible_mass),
+                np.full(self.n_robots, self._entropy),
+            )
+        cell = self.config.reward.entropy_cell
+        return (
+            np.array([pf.accessible_mass() for pf in self.beliefs]),
+            np.array([pf.spatial_entropy(cell) for pf in self.beliefs]),
+        )
+
+    def _reward(self, rr: NDArray[np.int64], rw: NDArray[np.int64]) -> NDArray[np.float64]:
+        """(m,) rewards: the belief terms from each robot's own belief, the rest the team's."""
         w = self.config.reward
-        mass = self.belief.accessible_mass()
-        entropy = self.belief.spatial_entropy(w.entropy_cell)
+        self._accessible_mass = self.belief.accessible_mass()
+        self._entropy = self.belief.spatial_entropy(w.entropy_cell)
+        mass, entropy = self._robot_summaries()
         reward = (
-            w.entropy * (self._entropy - entropy)
-            + w.accessible_mass * (self._accessible_mass - mass)
+            w.entropy * (self._robot_entropy - entropy)
+            + w.accessible_mass * (self._robot_mass - mass)
             + w.detection * float(self._detections.sum())
             - w.collision * float(rr.sum() // 2 + rw.sum())
             - w.time * self.dt
         )
-        self._entropy, self._accessible_mass = entropy, mass
-        return float(reward)
+        self._robot_entropy, self._robot_mass = entropy, mass
+        cleared = (mass < self.config.episode.clear_threshold) & self.alive
+        for i in np.flatnonzero(cleared):
+            if self._robot_completion[i] is None:
+                self._robot_completion[i] = self.sim_time
+        return reward
 
     def _is_terminated(self) -> bool:
         mode = self.config.episode.mode
@@ -382,6 +443,9 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             self.belief.positions,
             self.belief.weights,
         )
+        if not self._beliefs.shared:  # each robot sees its own belief (state() the oracle's)
+            for o, pf in zip(obs, self.beliefs, strict=True):
+                o["belief"][0] = self._obs_builder.density(pf.positions, pf.weights)
         self._state_vectors = np.stack([o["state"] for o in obs])
         self._global_state = None  # built on demand by state()
         return {a: obs[self._index[a]] for a in self.agents}
@@ -392,9 +456,10 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             "detected": bool(self._detections[i]),
             "collisions_robot_robot": int(rr[i]),
             "collisions_robot_wall": int(rw[i]),
-            "entropy": self._entropy,
-            "accessible_mass": self._accessible_mass,
-            "pf_collapse": self.belief.last_collapse,
+            "entropy": float(self._robot_entropy[i]),
+            "accessible_mass": float(self._robot_mass[i]),
+            "pf_collapse": self.beliefs[i].last_collapse,
+            **self._beliefs.agent_info(i),
         }
 
     def episode_metrics(self) -> dict[str, Any]:
@@ -416,7 +481,24 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
                 float(np.mean(self._tracking_errors)) if self._tracking_errors else None
             ),
             "pf_collapses": self.belief.n_collapses,
+            **self._network_metrics(),
         }
+
+    def _network_metrics(self) -> dict[str, Any]:
+        """Metrics of the belief mode and of robot failures (empty for the paper's setting)."""
+        out: dict[str, Any] = dict(self._beliefs.metrics())
+        if not self._beliefs.shared:
+            for i, t in enumerate(self._robot_completion):
+                out[f"robot{i}_completion_time_s"] = t
+        if self._failures.active:
+            out["robots_failed"] = int((~self.alive).sum())
+            out["first_failure_s"] = self._first_failure
+            out["completion_after_failure_s"] = (
+                self._completion - self._first_failure
+                if self._completion is not None and self._first_failure is not None
+                else None
+            )
+        return out
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

@@ -1,0 +1,179 @@
+"""Where each robot's belief comes from: the shared filter, or one filter per robot over a network.
+
+The env calls a belief source once per step and asks it for the filter each robot plans and is
+rewarded on (``filters[i]``), the team each robot believes alive, and the extra infos and
+episode metrics of its mode. ``belief.mode`` chooses:
+
+``shared`` (:class:`SharedBeliefs`)
+    The paper: one filter fed by every live robot's reading at once, with the env's generator
+    (bit for bit the env before belief modes existed). Every robot knows at once who is alive.
+
+``decentralised`` (:class:`DecentralisedBeliefs`)
+    Every robot owns a :class:`~acp_env.belief.ParticleFilter`, fed through the simulated network
+    (:mod:`acp_env.comms`) by a fusion strategy (:mod:`acp_env.fusion`). The env's ``belief``
+    stays the oracle: a shared filter fed every live reading, on which completion is measured.
+    At reset one integer is drawn from the episode's generator to seed the filter noise; the
+    oracle and every robot filter start from the same particles with generators in that same
+    state, so that with a perfect network the ``readings`` fusion reproduces the oracle bit for
+    bit. A robot believes a teammate alive while it has heard from it within ``comms.timeout``
+    seconds (a teammate out of range looks failed too: the robot cannot tell).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from acp_env.belief import ParticleFilter
+from acp_env.comms import COUNTERS, Network, steps_of
+from acp_env.config import ScenarioConfig
+from acp_env.fusion import FusionStrategy, clone_filter, make_fusion
+from acp_env.maps import FloorPlan
+from acp_env.sensors import RFIDSensor
+
+__all__ = ["BeliefSource", "DecentralisedBeliefs", "SharedBeliefs", "make_belief_source"]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+class BeliefSource(Protocol):
+    """What the env needs from a belief mode."""
+
+    filters: list[ParticleFilter]  # the filter robot i plans and is rewarded on
+    shared: bool  # True: every entry of ``filters`` is the oracle
+
+    def step(
+        self, step: int, positions: FloatArray, readings: BoolArray, alive: BoolArray,
+        rng: np.random.Generator,
+    ) -> None:
+        """One filter iteration of step ``step`` (0-based) with the live robots' readings."""
+        ...
+
+    def believed_alive(self, i: int) -> BoolArray:
+        """(m,) bool: the teammates robot i believes are working (itself included)."""
+        ...
+
+    def agent_info(self, i: int) -> dict[str, int]:
+        """Extra per-step infos of robot i (numbers only; a fixed key set per mode)."""
+        ...
+
+    def metrics(self) -> dict[str, int]:
+        """Extra episode metrics (numbers only)."""
+        ...
+
+
+class SharedBeliefs:
+    """The paper's shared filter; teammates' failures are known at once."""
+
+    shared = True
+
+    def __init__(self, oracle: ParticleFilter, sensor: RFIDSensor, n_robots: int) -> None:
+        self.oracle = oracle
+        self.sensor = sensor
+        self.filters = [oracle] * n_robots
+        self._alive = np.ones(n_robots, dtype=bool)
+
+    def step(
+        self, step: int, positions: FloatArray, readings: BoolArray, alive: BoolArray,
+        rng: np.random.Generator,
+    ) -> None:
+        self._alive = alive.copy()
+        if alive.all():
+            self.oracle.step(positions, readings, self.sensor, rng)
+        else:
+            self.oracle.step(positions[alive], readings[alive], self.sensor, rng)
+
+    def believed_alive(self, i: int) -> BoolArray:
+        return self._alive.copy()
+
+    def agent_info(self, i: int) -> dict[str, int]:
+        return {}
+
+    def metrics(self) -> dict[str, int]:
+        return {}
+
+
+class DecentralisedBeliefs:
+    """One filter per robot over the simulated network, beside the oracle (see module doc)."""
+
+    shared = False
+
+    def __init__(
+        self,
+        config: ScenarioConfig,
+        floorplan: FloorPlan,
+        sensor: RFIDSensor,
+        oracle: ParticleFilter,
+        rng: np.random.Generator,
+    ) -> None:
+        m, dt = config.robots.count, config.episode.dt
+        comms = config.comms
+        self.oracle = oracle
+        self.sensor = sensor
+        self.dt = dt  # [s]
+        seed = int(rng.integers(2**63))  # the only draw at reset: the filters' noise stream
+        self.oracle_rng = np.random.default_rng(seed)
+        self.rngs = [np.random.default_rng(seed) for _ in range(m)]
+        self.filters = [clone_filter(oracle) for _ in range(m)]
+        self.network = Network(comms, floorplan, m, dt)
+        self.fusion: FusionStrategy = make_fusion(
+            comms.fusion,
+            self.filters,
+            self.rngs,
+            sensor,
+            self.network,
+            steps_of(comms.window, dt),
+            comms.bandwidth,
+        )
+        self.timeout_steps = steps_of(comms.timeout, dt)
+        self._heard = np.zeros((m, m), dtype=np.int64)  # [j, i]: last step j heard from i
+        self._alive = np.ones(m, dtype=bool)
+        self._step = 0
+
+    def step(
+        self, step: int, positions: FloatArray, readings: BoolArray, alive: BoolArray,
+        rng: np.random.Generator,
+    ) -> None:
+        self._alive = alive.copy()
+        self._step = step
+        self.network.new_step()
+        self.oracle.step(positions[alive], readings[alive], self.sensor, self.oracle_rng)
+        for msg in self.fusion.step(step, positions, readings, alive, rng):
+            self._heard[msg.receiver, msg.sender] = step
+
+    def believed_alive(self, i: int) -> BoolArray:
+        believed = self._step - self._heard[i] <= self.timeout_steps
+        believed[i] = self._alive[i]
+        return believed
+
+    def agent_info(self, i: int) -> dict[str, int]:
+        counts = self.network.step_counts
+        return {
+            "msgs_delivered": counts["delivered"],
+            "msgs_dropped": counts["dropped"],
+            "msgs_late": counts["late"],
+            "teammates_believed_alive": int(self.believed_alive(i).sum()) - 1,
+        }
+
+    def metrics(self) -> dict[str, int]:
+        out = {f"msgs_{key}": self.network.totals[key] for key in COUNTERS}
+        out.update(self.fusion.metrics())
+        for i, pf in enumerate(self.filters):
+            out[f"robot{i}_pf_collapses"] = pf.n_collapses
+        return out
+
+
+def make_belief_source(
+    config: ScenarioConfig,
+    floorplan: FloorPlan,
+    sensor: RFIDSensor,
+    oracle: ParticleFilter,
+    rng: np.random.Generator,
+) -> SharedBeliefs | DecentralisedBeliefs:
+    """The source of ``belief.mode``; ``oracle`` is the env's shared filter."""
+    if config.belief.mode == "shared":
+        return SharedBeliefs(oracle, sensor, config.robots.count)
+    return DecentralisedBeliefs(config, floorplan, sensor, oracle, rng)
