@@ -46,7 +46,11 @@ class BeliefSource(Protocol):
     shared: bool  # True: every entry of ``filters`` is the oracle
 
     def step(
-        self, step: int, positions: FloatArray, readings: BoolArray, alive: BoolArray,
+        self,
+        step: int,
+        positions: FloatArray,
+        readings: BoolArray,
+        alive: BoolArray,
         rng: np.random.Generator,
     ) -> None:
         """One filter iteration of step ``step`` (0-based) with the live robots' readings."""
@@ -77,7 +81,11 @@ class SharedBeliefs:
         self._alive = np.ones(n_robots, dtype=bool)
 
     def step(
-        self, step: int, positions: FloatArray, readings: BoolArray, alive: BoolArray,
+        self,
+        step: int,
+        positions: FloatArray,
+        readings: BoolArray,
+        alive: BoolArray,
         rng: np.random.Generator,
     ) -> None:
         self._alive = alive.copy()
@@ -134,7 +142,11 @@ class DecentralisedBeliefs:
         self._step = 0
 
     def step(
-        self, step: int, positions: FloatArray, readings: BoolArray, alive: BoolArray,
+        self,
+        step: int,
+        positions: FloatArray,
+        readings: BoolArray,
+        alive: BoolArray,
         rng: np.random.Generator,
     ) -> None:
         self._alive = alive.copy()

@@ -128,9 +128,7 @@ class Network:
             if not links[i, j] or losses[i, j]:
                 self._count("dropped")
                 continue
-            self.queues[i][j].append(
-                Message(i, j, step, step + self.latency_steps, payload)
-            )
+            self.queues[i][j].append(Message(i, j, step, step + self.latency_steps, payload))
 
     def deliver(self, step: int, receivers: NDArray[np.bool_]) -> list[Message]:
         """Every message due by ``step`` to a live receiver, in (receiver, sender, send) order."""

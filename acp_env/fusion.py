@@ -30,6 +30,7 @@ network (:mod:`acp_env.comms`) decides what arrives, and when. Chosen by ``comms
 from __future__ import annotations
 
 import copy
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -111,7 +112,7 @@ class _Snapshot:
     """A robot filter's state and its generator's, saved before a step (for replay)."""
 
     pf_state: dict[str, Any]
-    rng_state: dict[str, Any]
+    rng_state: Mapping[str, Any]
 
 
 class ReadingsFusion:
@@ -162,18 +163,18 @@ class ReadingsFusion:
         self._record(step, positions, readings, alive)
         if self.network.is_broadcast_step(step):
             payloads = {}
-            for i in np.flatnonzero(alive):
-                ack = self._ack(int(i), step)
+            for i in map(int, np.flatnonzero(alive)):
+                ack = self._ack(i, step)
                 for j in range(self.m):
                     if j != i:
-                        payloads[(int(i), j)] = (self._entries(int(i), j, step), ack)
+                        payloads[(i, j)] = (self._entries(i, j, step), ack)
             self.network.send(step, positions, alive, payloads, rng)
         delivered = self.network.deliver(step, alive)
         first = np.full(self.m, step, dtype=np.int64)  # first step each robot must (re)run
         for msg in delivered:
             first[msg.receiver] = min(first[msg.receiver], self._receive(msg, step))
-        for j in np.flatnonzero(alive):
-            self._advance(int(j), int(first[j]), step)
+        for j in map(int, np.flatnonzero(alive)):
+            self._advance(j, int(first[j]), step)
         return delivered
 
     def metrics(self) -> dict[str, int]:
@@ -282,15 +283,17 @@ class ParticlesFusion:
         alive: BoolArray,
         rng: np.random.Generator,
     ) -> list[Message]:
-        for j in np.flatnonzero(alive):
-            self.filters[j].step(positions[j : j + 1], readings[j : j + 1], self.sensor, self.rngs[j])
+        for j in map(int, np.flatnonzero(alive)):
+            self.filters[j].step(
+                positions[j : j + 1], readings[j : j + 1], self.sensor, self.rngs[j]
+            )
         if self.network.is_broadcast_step(step):
             payloads: dict[tuple[int, int], Any] = {}
-            for i in np.flatnonzero(alive):
+            for i in map(int, np.flatnonzero(alive)):
                 pf = self.filters[i]
                 k = min(self.bandwidth, pf.n_particles)
                 sample = pf.positions[systematic_sample(pf.weights, k, self.rngs[i])]
-                payloads.update({(int(i), j): sample for j in range(self.m) if j != i})
+                payloads.update({(i, j): sample for j in range(self.m) if j != i})
             self.network.send(step, positions, alive, payloads, rng)
         delivered = self.network.deliver(step, alive)
         inbox: list[list[FloatArray]] = [[] for _ in range(self.m)]

@@ -55,9 +55,7 @@ def test_period_is_only_checked_in_decentralised_mode() -> None:
     """A shared-belief scenario never reads the comms block, so a dt change cannot break it."""
     cfg = load_scenario("two_rooms", overrides={"episode.dt": 0.3})
     assert cfg.comms.period == 0.2
-    ok = load_scenario(
-        "two_rooms", overrides={"belief.mode": "decentralised", "comms.period": 1.0}
-    )
+    ok = load_scenario("two_rooms", overrides={"belief.mode": "decentralised", "comms.period": 1.0})
     assert ok.comms.period == 1.0
 
 
