@@ -12,6 +12,10 @@ env_steps_per_s               1/s     ``ACPParallelEnv.step`` on two_rooms, 4 ro
 mpe2_simple_spread_steps_     1/s     MPE2 ``simple_spread_v3`` parallel env, N = 4 agents,
 per_s                                 continuous actions, measured the same way in the same run
 env_steps_per_s_over_mpe2     ratio   ours / MPE2 at N = 1000
+env_steps_per_s               1/s     with ``belief_mode`` = decentralised, N = 1000, ``network`` =
+  (belief_mode=decentralised)         perfect | lossy (see ``DECENTRALISED``)
+decentralised_step_cost_      ratio   shared env's steps/s over the decentralised one's (N = 1000)
+over_shared
 pf_step_us                    µs      one ``ParticleFilter.step`` (predict, update, resample),
                                       N = 1000 / 2000 / 5000, 4 robots, negative readings;
                                       ``stat`` = median | p95 over single steps
@@ -106,9 +110,23 @@ def _random_actions(
     ]
 
 
-def _make_env(n_particles: int) -> acp_env.ACPParallelEnv:
+def _make_env(n_particles: int, **extra: Any) -> acp_env.ACPParallelEnv:
     overrides: dict[str, Any] = {"filter.n_particles": n_particles, "robots.count": N_ROBOTS}
-    return acp_env.parallel_env(SCENARIO, **overrides)
+    return acp_env.parallel_env(SCENARIO, **overrides, **extra)
+
+
+# decentralised beliefs (issue 15): a perfect network (range inf, period = dt, no loss or
+# latency), and a lossy one (5 m range through walls, 30 % loss, 0.4 s latency: replays)
+DECENTRALISED = {
+    "perfect": {"belief.mode": "decentralised"},
+    "lossy": {
+        "belief.mode": "decentralised",
+        "comms.range": 5.0,
+        "comms.line_of_sight": True,
+        "comms.drop": 0.3,
+        "comms.latency": 0.4,
+    },
+}
 
 
 def bench_env(quick: bool) -> list[Record]:
@@ -121,6 +139,9 @@ def bench_env(quick: bool) -> list[Record]:
         env = _make_env(n)
         envs[f"acp_{n}"] = env
         actions[f"acp_{n}"] = _random_actions(env, 512, -1.0, 1.0, rng)
+    for network, overrides in DECENTRALISED.items():
+        envs[f"dec_{network}"] = _make_env(1000, **overrides)
+        actions[f"dec_{network}"] = actions["acp_1000"]
     out: list[Record] = []
     try:
         from mpe2 import simple_spread_v3
@@ -159,6 +180,7 @@ def bench_env(quick: bool) -> list[Record]:
                 n_robots=N_ROBOTS,
             )
         )
+    out.extend(_decentralised_records(rates))
     if "mpe2" in rates:
         mpe_rate = statistics.median(rates["mpe2"])
         out.append(
@@ -185,6 +207,25 @@ def bench_env(quick: bool) -> list[Record]:
         )
     for env in envs.values():
         env.close()
+    return out
+
+
+def _decentralised_records(rates: Mapping[str, list[float]]) -> list[Record]:
+    """``env_steps_per_s`` with ``belief_mode=decentralised`` per network, and the step cost
+    over the shared env's measured in the same run (issue 15's budget: at most 4.5)."""
+    out = []
+    shared = statistics.median(rates["acp_1000"])
+    for network in DECENTRALISED:
+        rate = statistics.median(rates[f"dec_{network}"])
+        params = {
+            "scenario": SCENARIO,
+            "n_particles": 1000,
+            "n_robots": N_ROBOTS,
+            "belief_mode": "decentralised",
+            "network": network,
+        }
+        out.append(record("env_steps_per_s", rate, "1/s", **params))
+        out.append(record("decentralised_step_cost_over_shared", shared / rate, "ratio", **params))
     return out
 
 

@@ -66,7 +66,20 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     (``physics_substeps`` pymunk steps), the child moves, every robot takes an RFID reading, the
     shared particle filter runs one iteration (predict → update with all readings → resample).
 
-    **Reward** (one team reward, the same for every robot), per step:
+    **Belief** (``belief.mode``): ``shared`` — the paper's one filter fed by every reading
+    (``belief``, and ``beliefs[i] is belief``); ``decentralised`` — every robot owns a filter
+    ``beliefs[i]`` fed over a simulated lossy, range-limited network (``comms`` block, see
+    :mod:`acp_env.belief_sources`, :mod:`acp_env.comms`, :mod:`acp_env.fusion`); its
+    observation's belief channel, its reward's belief terms and its infos come from its own
+    filter, while ``belief`` stays the oracle (every reading) on which completion is measured
+    and ``state()`` is built.
+
+    **Failures** (``robots.failures``, ``robots.failure_rate``): a failed robot brakes (its body
+    stays, an obstacle), reads and sends nothing; its agent is terminated that step and leaves
+    ``agents``. ``believed_alive(i)`` is the team robot i believes working: the truth in shared
+    mode, the teammates heard within ``comms.timeout`` in decentralised mode.
+
+    **Reward** (one team reward, the same for every robot in shared mode), per step:
     ``reward.entropy · ΔH_decrease + reward.accessible_mass · Δmass_decrease
     + reward.detection · true_detections − reward.collision · contact_events − reward.time · dt``,
     with H the spatial belief entropy [nats] on a ``reward.entropy_cell`` grid and mass the belief
@@ -81,7 +94,11 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     ``collisions_robot_robot``, ``collisions_robot_wall`` (events this step), ``entropy`` [nats],
     ``accessible_mass``, ``pf_collapse`` (None, ``"reinit"`` or ``"skip"``); at the last step also
     ``episode``: the episode's metrics (see DESIGN.md, "Metrics"; ``None`` for a time that did
-    not happen).
+    not happen). Decentralised mode adds ``msgs_delivered``, ``msgs_dropped``, ``msgs_late``
+    (network totals this step) and ``teammates_believed_alive``; its episode metrics add the
+    network totals, replay counters and per-robot ``robot{i}_completion_time_s`` and
+    ``robot{i}_pf_collapses``; scenarios with failures add ``robots_failed``,
+    ``first_failure_s`` and ``completion_after_failure_s``.
 
     **Seeding.** ``reset(seed=s)`` reproduces the episode bit for bit, also in another process.
     ``reset()`` without a seed continues the env's own generator.

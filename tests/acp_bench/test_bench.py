@@ -79,6 +79,16 @@ def test_quick_run_has_every_expected_params(quick_run: tuple[list[dict], Path])
                 assert (name, json.dumps(params, sort_keys=True)) in keys
         params = {"n_particles": n, "n_robots": 4}
         assert ("pf_step_over_dense", json.dumps(params, sort_keys=True)) in keys
+    for network in ("perfect", "lossy"):
+        params = {
+            "scenario": "two_rooms",
+            "n_particles": 1000,
+            "n_robots": 4,
+            "belief_mode": "decentralised",
+            "network": network,
+        }
+        for name in ("env_steps_per_s", "decentralised_step_cost_over_shared"):
+            assert (name, json.dumps(params, sort_keys=True)) in keys
     scenarios = {r["params"]["scenario"] for r in records if r["name"] == "env_memory_bytes"}
     assert scenarios == {"two_rooms", "hospital"}
 
