@@ -117,7 +117,7 @@ def _make_env(n_particles: int, **extra: Any) -> acp_env.ACPParallelEnv:
 
 # decentralised beliefs (issue 15): a perfect network (range inf, period = dt, no loss or
 # latency), and a lossy one (5 m range through walls, 30 % loss, 0.4 s latency: replays)
-DECENTRALISED = {
+DECENTRALISED: dict[str, dict[str, Any]] = {
     "perfect": {"belief.mode": "decentralised"},
     "lossy": {
         "belief.mode": "decentralised",

@@ -16,7 +16,8 @@ episode metrics of its mode. ``belief.mode`` chooses:
     oracle and every robot filter start from the same particles with generators in that same
     state, so that with a perfect network the ``readings`` fusion reproduces the oracle bit for
     bit. A robot believes a teammate alive while it has heard from it within ``comms.timeout``
-    seconds (a teammate out of range looks failed too: the robot cannot tell).
+    seconds, directly or (``readings`` fusion) through a relayed reading of it; a teammate cut
+    off from the whole team looks failed too: the robot cannot tell.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from numpy.typing import NDArray
 from acp_env.belief import ParticleFilter
 from acp_env.comms import COUNTERS, Network, steps_of
 from acp_env.config import ScenarioConfig
-from acp_env.fusion import FusionStrategy, clone_filter, make_fusion
+from acp_env.fusion import FusionStrategy, ReadingsFusion, clone_filter, make_fusion
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
 
@@ -58,6 +59,10 @@ class BeliefSource(Protocol):
 
     def believed_alive(self, i: int) -> BoolArray:
         """(m,) bool: the teammates robot i believes are working (itself included)."""
+        ...
+
+    def agreed_belief(self, i: int, every_s: float) -> ParticleFilter:
+        """A belief robot i expects its teammates to hold too (for allocation)."""
         ...
 
     def agent_info(self, i: int) -> dict[str, int]:
@@ -96,6 +101,9 @@ class SharedBeliefs:
 
     def believed_alive(self, i: int) -> BoolArray:
         return self._alive.copy()
+
+    def agreed_belief(self, i: int, every_s: float) -> ParticleFilter:
+        return self.oracle
 
     def agent_info(self, i: int) -> dict[str, int]:
         return {}
@@ -157,9 +165,30 @@ class DecentralisedBeliefs:
             self._heard[msg.receiver, msg.sender] = step
 
     def believed_alive(self, i: int) -> BoolArray:
-        believed = self._step - self._heard[i] <= self.timeout_steps
+        last = self._heard[i]
+        if isinstance(self.fusion, ReadingsFusion):  # relayed readings prove life too
+            last = np.maximum(last, self.fusion.latest_known(i, self._step))
+        believed = self._step - last <= self.timeout_steps
         believed[i] = self._alive[i]
         return believed
+
+    def agreed_belief(self, i: int, every_s: float) -> ParticleFilter:
+        """The belief robot i can expect its teammates to share: with the ``readings`` fusion,
+        a copy of its filter after the last step ``s*`` on a grid of ``every_s`` seconds up to
+        which it holds every reading of the teammates it believes alive. Teammates with the
+        same readings through ``s*`` hold the same filter there, bit for bit (the replay makes
+        it so), so allocating on it gives coordination variables they agree on. Without such a
+        step in the replay window, and with the ``particles`` fusion, its own filter."""
+        fusion = self.fusion
+        if not isinstance(fusion, ReadingsFusion):
+            return self.filters[i]
+        every = max(1, round(every_s / self.dt))
+        step = self._step
+        complete = fusion.complete_through(i, self.believed_alive(i), step)
+        agreed = (complete + 1) // every * every - 1  # the state after step agreed
+        if agreed < max(0, step - fusion.window):
+            return self.filters[i]
+        return fusion.state_after(i, agreed, step)
 
     def agent_info(self, i: int) -> dict[str, int]:
         counts = self.network.step_counts

@@ -286,6 +286,16 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         """
         return self._beliefs.believed_alive(i)
 
+    def agreed_belief(self, i: int, every_s: float = 1.0) -> ParticleFilter:
+        """A belief robot i can expect its teammates to hold too, to allocate on.
+
+        Shared: ``belief``. Decentralised with the ``readings`` fusion: a copy of its filter
+        after the last step, on a grid of ``every_s`` seconds, through which it holds every
+        reading of the teammates it believes alive (see
+        :meth:`acp_env.belief_sources.DecentralisedBeliefs.agreed_belief`); otherwise its own.
+        """
+        return self._beliefs.agreed_belief(i, every_s)
+
     def annotate(self, **annotations: Any) -> None:
         """Drawing hook for policies; known keys (all optional, replaced when given):
 

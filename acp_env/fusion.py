@@ -236,6 +236,28 @@ class ReadingsFusion:
         self._known[j, slots[new], origins[new]] = True
         return int(steps[new].min())
 
+    def latest_known(self, j: int, step: int) -> NDArray[np.int64]:
+        """(m,) per origin robot: the latest step of the window whose reading robot j holds
+        (directly or relayed), -1 for none."""
+        steps, slots = self._window(step)
+        known = self._known[j, slots]  # (w, m)
+        last = len(steps) - 1 - np.argmax(known[::-1], axis=0)
+        return np.where(known.any(axis=0), steps[last], -1)
+
+    def complete_through(self, j: int, origins: BoolArray, step: int) -> int:
+        """The last step up to which robot j holds every reading of ``origins`` (m,) bool
+        (``step - window - 1`` when a gap starts the window)."""
+        ack = self._ack(j, step)
+        return int(ack[origins].min()) if origins.any() else step
+
+    def state_after(self, j: int, s: int, step: int) -> ParticleFilter:
+        """A copy of robot j's filter as it stood after step ``s`` (``s`` in the replay window
+        ending at the current ``step``, with what it knows now of the steps up to ``s``)."""
+        pf = clone_filter(self.filters[j])
+        if s < step:
+            restore_state(pf, self._saved[j][s + 1].pf_state)
+        return pf
+
     # ------------------------------------------------------------------ the filters
 
     def _advance(self, j: int, first: int, step: int) -> None:

@@ -52,7 +52,11 @@ def run_episode(
     while env.agents:
         if frame_every and env.steps % frame_every == 0:
             frames.append(_frame(env))
-        actions = policy.act(observations, infos)
+        # agents that failed got a final observation last step: only live agents act
+        live = env.agents
+        actions = policy.act(
+            {a: observations[a] for a in live}, {a: infos[a] for a in live if a in infos}
+        )
         observations, rewards, _, _, infos = env.step(actions)
         if on_step is not None:
             on_step(env, infos)

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 from acp_env.belief import ParticleFilter
 from acp_env.env import ACPParallelEnv
 from baselines.allocation import allocate, fixed_area_bounds, fixed_area_owners
+from baselines.decentralised import believed_team, overlap_against_oracle
 from baselines.navigation import GridRoutes, PathFollower, segment_clear
 from baselines.rrt_star import RRTStarConfig, plan
 
@@ -138,6 +139,8 @@ class ScriptedPolicy:
             self._timed_plan(i, positions)
 
     def _timed_plan(self, i: int, positions: FloatArray) -> None:
+        if not self.env.alive[i]:
+            return  # a failed robot plans nothing
         t0 = time.perf_counter()
         path = self._plan_robot(i, positions)
         self.plan_ms.append(1e3 * (time.perf_counter() - t0))
@@ -194,6 +197,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         reach_fallback: bool = True,
         reachable_only: bool = False,
         replan_period_s: float = 5.0,
+        allocate_on: Literal["own", "agreed"] = "own",
         **follower: Any,
     ) -> None:
         if allocation not in ("dwaa", "none", "fixed_area"):
@@ -208,8 +212,11 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             raise ValueError(
                 f"horizon (the maximum path size K) must be an integer >= 1, got {horizon!r}"
             )
+        if allocate_on not in ("own", "agreed"):
+            raise ValueError(f"allocate_on must be 'own' or 'agreed', got {allocate_on!r}")
         self.allocation = allocation
         self.belief_mode = belief
+        self.allocate_on = allocate_on
         self.variant = variant
         self.rrt = RRTStarConfig(
             horizon=horizon, step=step, n_iterations=n_iterations, particle_bias=particle_bias
@@ -232,6 +239,8 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         self._subsets: list[NDArray[np.int64]] = [np.zeros(0, np.int64)] * self.n_robots
         self.overlaps: list[int] = []
         self.unassigned: list[int] = []
+        self.overlap_shares: list[float] = []  # decentralised: share of cells claimed twice
+        self._allocated_on: list[ParticleFilter] = [self.env.belief] * self.n_robots
         self._fresh = True
         self.own_beliefs: list[ParticleFilter] = []
         if self.belief_mode == "own":
@@ -274,44 +283,76 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             pf = self.own_beliefs[i]
             idx = self._pool(pf)
         elif self.allocation == "none":
-            pf = self.env.belief
+            pf = self.env.beliefs[i]
             idx = self._pool(pf)
         else:
-            pf = self.env.belief
+            pf = self._allocated_on[i]
             idx = self._subsets[i]
         return pf.positions[idx], pf.weights[idx]
 
     def _allocate(self, robots: list[int]) -> None:
-        pf = self.env.belief
-        pool = self._last_pool = self._pool(pf)
-        pos, w = pf.positions[pool], pf.weights[pool]
-        if self.allocation == "dwaa":
-            for i in robots:
-                mine = allocate(pos, w, self.n_robots, i, self.p_ini, self.p_end, self.variant)
+        """Each robot's subset of the belief it allocates on, dividing among the team it
+        believes alive (shared belief, no failures: the paper's one division for all)."""
+        for i in robots:
+            pf = self._allocation_belief(i)
+            pool = self._last_pool = self._pool(pf)
+            pos, w = pf.positions[pool], pf.weights[pool]
+            self._allocated_on[i] = pf
+            if self.allocation == "dwaa":
+                m, rank = believed_team(self.env, i)
+                mine = allocate(pos, w, m, rank, self.p_ini, self.p_end, self.variant)
                 self._subsets[i] = pool[mine]
-        elif self.allocation == "fixed_area":
-            assert self._bounds is not None
-            owners = fixed_area_owners(pos, self._bounds, self.p_ini, self.p_end)
-            for i in robots:
+            elif self.allocation == "fixed_area":
+                assert self._bounds is not None
+                owners = fixed_area_owners(pos, self._bounds, self.p_ini, self.p_end)
                 self._subsets[i] = pool[owners == i]
+
+    def _allocation_belief(self, i: int) -> ParticleFilter:
+        """The belief robot i allocates on: its own, or the agreed snapshot (the remedy)."""
+        if self.allocate_on == "agreed":
+            return self.env.agreed_belief(i)
+        return self.env.beliefs[i]
 
     def _plan_team(self, positions: FloatArray) -> None:
         if self.allocation != "none" and self.belief_mode == "shared":
             t0 = time.perf_counter()
-            self._allocate(list(range(self.n_robots)))
-            alloc_ms = 1e3 * (time.perf_counter() - t0) / self.n_robots
-            claims = np.zeros(self.env.belief.n_particles, dtype=np.int64)
-            for idx in self._subsets:
-                claims[idx] += 1
-            self.overlaps.append(int((claims > 1).sum()))
-            self.unassigned.append(int((claims[self._last_pool] == 0).sum()))
+            robots = [i for i in range(self.n_robots) if self.env.alive[i]]
+            self._allocate(robots)
+            alloc_ms = 1e3 * (time.perf_counter() - t0) / max(1, len(robots))
+            self._count_overlap(robots)
         else:
             alloc_ms = 0.0
         for i in range(self.n_robots):
+            if not self.env.alive[i]:
+                continue
             t0 = time.perf_counter()
             path = self._plan_path(i, positions)
             self.plan_ms.append(alloc_ms + 1e3 * (time.perf_counter() - t0))
             self._set_path(i, path)
+
+    def _count_overlap(self, robots: list[int]) -> None:
+        """Particles claimed twice and left out at this round. On one common belief: indices of
+        it. On beliefs that differ (decentralised): the oracle's particles in map cells claimed
+        by two robots or by none, and the share of claimed cells claimed twice."""
+        filters = [self._allocated_on[i] for i in robots]
+        if all(pf is self.env.belief for pf in filters):
+            claims = np.zeros(self.env.belief.n_particles, dtype=np.int64)
+            for i in robots:
+                claims[self._subsets[i]] += 1
+            self.overlaps.append(int((claims > 1).sum()))
+            self.unassigned.append(int((claims[self._last_pool] == 0).sum()))
+            return
+        partitions = []
+        for pf, i in zip(filters, robots, strict=True):
+            pool = self._pool(pf)
+            partitions.append((pf.positions[pool], np.isin(pool, self._subsets[i])))
+        oracle = self.env.belief
+        twice, nobody, share = overlap_against_oracle(
+            partitions, oracle.positions[self._pool(oracle)], self.env.floorplan
+        )
+        self.overlaps.append(twice)
+        self.unassigned.append(nobody)
+        self.overlap_shares.append(share)
 
     def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
         if self.allocation != "none" and self.belief_mode == "shared":
@@ -358,8 +399,8 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         return np.vstack([start, self.routes.route(start, goal)])
 
     def _owners(self) -> NDArray[np.int64] | None:
-        if self.belief_mode == "own":
-            return None
+        if self.belief_mode == "own" or any(pf is not self.env.belief for pf in self.env.beliefs):
+            return None  # owners are drawn on the shared belief only
         n = self.env.belief.n_particles
         if self.allocation == "none":
             return np.full(n, -1, dtype=np.int64)
@@ -375,6 +416,11 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         # None where nothing is allocated (pf_nodwaa, nopf_nodwaa): "0 overlap" would mislead
         out["max_overlap_particles"] = max(self.overlaps, default=0) if allocates else None
         out["unassigned_particles"] = max(self.unassigned, default=0) if allocates else None
+        if allocates and any(pf is not self.env.belief for pf in self.env.beliefs):
+            out["max_overlap_map_share"] = max(self.overlap_shares, default=0.0)
+            out["mean_overlap_map_share"] = (
+                float(np.mean(self.overlap_shares)) if self.overlap_shares else 0.0
+            )
         return out
 
 
