@@ -75,7 +75,8 @@ def capture_snapshot(config: ExperimentConfig, specs: list[EpisodeSpec], out_dir
     observations, infos = env.reset(seed=spec.seed)
     policy.reset(seed=spec.seed)
     while env.agents and env.sim_time < config.snapshot.time_s - 1e-9:
-        actions = policy.act(observations, infos)
+        live = env.agents  # a robot that failed got its final observation: it acts no more
+        actions = policy.act({a: observations[a] for a in live}, {a: infos[a] for a in live})
         observations, _, _, _, infos = env.step(actions)
     policy.act(observations, infos)  # annotate against the particles as they are now
     pf, fp = env.belief, env.floorplan

@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import acp_env
 from acp_env.belief import ParticleFilter
@@ -221,3 +223,64 @@ def test_decentralised_source_draws_one_seed_at_reset() -> None:
     check.bit_generator.state = state
     check.integers(2**63)
     assert rng.bit_generator.state == check.bit_generator.state
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    drop=st.sampled_from([0.0, 0.2, 0.5]),
+    latency_steps=st.integers(0, 3),
+    period_steps=st.integers(1, 3),
+    seed=st.integers(0, 1000),
+)
+def test_a_filter_holding_every_reading_through_a_step_is_the_oracle_there(
+    drop: float, latency_steps: int, period_steps: int, seed: int
+) -> None:
+    """Under loss, latency and sparse broadcasts: whenever robot j holds every reading through
+    step c, its filter after step c is the oracle's after c, bit for bit. (A reading missing
+    when its step leaves the replay window is lost for good: from then on j differs.)"""
+    env = make(
+        "two_rooms",
+        **{
+            "robots.count": 3,
+            "filter.n_particles": 200,
+            "comms.drop": drop,
+            "comms.latency": 0.2 * latency_steps,
+            "comms.period": 0.2 * period_steps,
+            "comms.window": 2.0,
+        },
+    )
+    env.reset(seed=seed)
+    u = env.unwrapped
+    fusion = u._beliefs.fusion
+    assert isinstance(fusion, ReadingsFusion)
+    history = []
+    everyone = np.ones(u.n_robots, dtype=bool)
+    checked = 0
+    lost = np.zeros(u.n_robots, dtype=bool)
+    for k, _ in enumerate(random_steps(env, 30, seed)):
+        history.append((u.belief.positions.copy(), u.belief.log_weights.copy()))
+        for j in range(u.n_robots):
+            c = fusion.complete_through(j, everyone, k)
+            lost[j] |= c < k - fusion.window  # a gap is leaving the window
+            if not lost[j] and c >= 0:
+                pf = fusion.state_after(j, c, k)
+                np.testing.assert_array_equal(pf.positions, history[c][0])
+                np.testing.assert_array_equal(pf.log_weights, history[c][1])
+                checked += 1
+    if drop == 0.0:
+        assert checked > 0
+
+
+def test_a_decentralised_env_pickles_mid_episode() -> None:
+    import pickle
+
+    env = make(**{"comms.drop": 0.3, "comms.latency": 0.4})
+    env.reset(seed=4)
+    list(random_steps(env, 5))
+    copy_ = pickle.loads(pickle.dumps(env))
+    a = list(random_steps(env, 10, seed=9))
+    b = list(random_steps(copy_, 10, seed=9))
+    for (obs1, rew1, *_), (obs2, rew2, *_) in zip(a, b, strict=True):
+        assert rew1 == rew2
+        for agent in obs1:
+            np.testing.assert_array_equal(obs1[agent]["belief"], obs2[agent]["belief"])
