@@ -61,7 +61,9 @@ class BeliefSource(Protocol):
         """(m,) bool: the teammates robot i believes are working (itself included)."""
         ...
 
-    def agreed_belief(self, i: int, every_s: float) -> ParticleFilter:
+    def agreed_belief(
+        self, i: int, every_s: float = 1.0, lag_s: float | None = None
+    ) -> ParticleFilter:
         """A belief robot i expects its teammates to hold too (for allocation)."""
         ...
 
@@ -102,7 +104,9 @@ class SharedBeliefs:
     def believed_alive(self, i: int) -> BoolArray:
         return self._alive.copy()
 
-    def agreed_belief(self, i: int, every_s: float) -> ParticleFilter:
+    def agreed_belief(
+        self, i: int, every_s: float = 1.0, lag_s: float | None = None
+    ) -> ParticleFilter:
         return self.oracle
 
     def agent_info(self, i: int) -> dict[str, int]:
@@ -147,7 +151,7 @@ class DecentralisedBeliefs:
         self.timeout_steps = steps_of(comms.timeout, dt)
         self._heard = np.zeros((m, m), dtype=np.int64)  # [j, i]: last step j heard from i
         self._alive = np.ones(m, dtype=bool)
-        self._step = 0
+        self._step = -1  # the last step run (-1: none yet, the filters hold the prior)
 
     def step(
         self,
@@ -165,6 +169,8 @@ class DecentralisedBeliefs:
             self._heard[msg.receiver, msg.sender] = step
 
     def believed_alive(self, i: int) -> BoolArray:
+        if self._step < 0:
+            return self._alive.copy()
         last = self._heard[i]
         if isinstance(self.fusion, ReadingsFusion):  # relayed readings prove life too
             last = np.maximum(last, self.fusion.latest_known(i, self._step))
@@ -172,21 +178,33 @@ class DecentralisedBeliefs:
         believed[i] = self._alive[i]
         return believed
 
-    def agreed_belief(self, i: int, every_s: float) -> ParticleFilter:
-        """The belief robot i can expect its teammates to share: with the ``readings`` fusion,
-        a copy of its filter after the last step ``s*`` on a grid of ``every_s`` seconds up to
-        which it holds every reading of the teammates it believes alive. Teammates with the
-        same readings through ``s*`` hold the same filter there, bit for bit (the replay makes
-        it so), so allocating on it gives coordination variables they agree on. Without such a
-        step in the replay window, and with the ``particles`` fusion, its own filter."""
+    def agreed_belief(
+        self, i: int, every_s: float = 1.0, lag_s: float | None = None
+    ) -> ParticleFilter:
+        """The belief robot i can expect its teammates to hold too, to allocate on.
+
+        With the ``readings`` fusion: a copy of robot i's filter after step ``s*``, the last
+        step of a grid of ``every_s`` seconds at least ``lag_s`` old (default: the latency plus
+        three broadcast periods). ``s*`` depends on the clock only, so every robot picks the same
+        one; robots holding the same readings through ``s*`` hold the same filter there, bit
+        for bit (the replay makes it so), so they divide the same coordination variables.
+        Before the first grid step, ``s*`` is the common prior of the reset.
+        Its own current filter instead when it does not hold every reading of the teammates it
+        believes alive through ``s*``, when ``s*`` is older than the replay window, and with the
+        ``particles`` fusion.
+        """
         fusion = self.fusion
         if not isinstance(fusion, ReadingsFusion):
             return self.filters[i]
+        comms = self.network.config
+        lag = comms.latency + 3 * comms.period if lag_s is None else lag_s
         every = max(1, round(every_s / self.dt))
         step = self._step
-        complete = fusion.complete_through(i, self.believed_alive(i), step)
-        agreed = (complete + 1) // every * every - 1  # the state after step agreed
-        if agreed < max(0, step - fusion.window):
+        # after step `agreed`; -1: the prior every robot starts from, before the first step
+        agreed = max(-1, (step - steps_of(lag, self.dt) + 1) // every * every - 1)
+        if agreed + 1 < step - fusion.window:
+            return self.filters[i]
+        if agreed >= 0 and fusion.complete_through(i, self.believed_alive(i), step) < agreed:
             return self.filters[i]
         return fusion.state_after(i, agreed, step)
 

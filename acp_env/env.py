@@ -286,15 +286,17 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         """
         return self._beliefs.believed_alive(i)
 
-    def agreed_belief(self, i: int, every_s: float = 1.0) -> ParticleFilter:
+    def agreed_belief(
+        self, i: int, every_s: float = 1.0, lag_s: float | None = None
+    ) -> ParticleFilter:
         """A belief robot i can expect its teammates to hold too, to allocate on.
 
         Shared: ``belief``. Decentralised with the ``readings`` fusion: a copy of its filter
-        after the last step, on a grid of ``every_s`` seconds, through which it holds every
-        reading of the teammates it believes alive (see
-        :meth:`acp_env.belief_sources.DecentralisedBeliefs.agreed_belief`); otherwise its own.
+        after the last step of an ``every_s`` grid at least ``lag_s`` old, if it holds every
+        reading of the teammates it believes alive through it (see
+        :meth:`acp_env.belief_sources.DecentralisedBeliefs.agreed_belief`); else its own.
         """
-        return self._beliefs.agreed_belief(i, every_s)
+        return self._beliefs.agreed_belief(i, every_s, lag_s)
 
     def annotate(self, **annotations: Any) -> None:
         """Drawing hook for policies; known keys (all optional, replaced when given):

@@ -251,8 +251,9 @@ class ReadingsFusion:
         return int(ack[origins].min()) if origins.any() else step
 
     def state_after(self, j: int, s: int, step: int) -> ParticleFilter:
-        """A copy of robot j's filter as it stood after step ``s`` (``s`` in the replay window
-        ending at the current ``step``, with what it knows now of the steps up to ``s``)."""
+        """A copy of robot j's filter as it stood after step ``s`` (``s + 1`` in the replay
+        window ending at the current ``step``; ``s = -1``: the prior, before step 0), with what
+        it knows now of the steps up to ``s``."""
         pf = clone_filter(self.filters[j])
         if s < step:
             restore_state(pf, self._saved[j][s + 1].pf_state)
