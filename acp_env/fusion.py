@@ -170,9 +170,7 @@ class ReadingsFusion:
                         payloads[(i, j)] = (self._entries(i, j, step), ack)
             self.network.send(step, positions, alive, payloads, rng)
         delivered = self.network.deliver(step, alive)
-        first = np.full(self.m, step, dtype=np.int64)  # first step each robot must (re)run
-        for msg in delivered:
-            first[msg.receiver] = min(first[msg.receiver], self._receive(msg, step))
+        first = self._receive(delivered, step)
         for j in map(int, np.flatnonzero(alive)):
             self._advance(j, int(first[j]), step)
         return delivered
@@ -216,25 +214,39 @@ class ReadingsFusion:
         rows, origins = np.nonzero(fresh)
         return np.stack([steps[rows], origins], axis=1)[: self.bandwidth]
 
-    def _receive(self, msg: Message, step: int) -> int:
-        """Take in a message; returns the earliest step of a new reading (``step`` if none)."""
-        entries, ack = msg.payload
-        j = msg.receiver
-        np.maximum(self._acked[j, msg.sender], ack, out=self._acked[j, msg.sender])
-        if not len(entries):
-            return step
-        steps, origins = entries[:, 0], entries[:, 1]
+    def _receive(self, delivered: list[Message], step: int) -> NDArray[np.int64]:
+        """Take in this step's messages (all at once); returns (m,) the first step each robot
+        must (re)run: the earliest step of a reading new to it, ``step`` if none."""
+        first = np.full(self.m, step, dtype=np.int64)
+        if not delivered:
+            return first
+        receivers = np.array([msg.receiver for msg in delivered])
+        senders = np.array([msg.sender for msg in delivered])
+        acks = np.stack([msg.payload[1] for msg in delivered])
+        for k in range(len(delivered)):  # two messages of one link can arrive together
+            np.maximum(
+                self._acked[receivers[k], senders[k]],
+                acks[k],
+                out=self._acked[receivers[k], senders[k]],
+            )
+        entries = [msg.payload[0] for msg in delivered]
+        sizes = np.array([len(e) for e in entries])
+        if not sizes.sum():
+            return first
+        steps, origins = np.concatenate(entries).T
+        message = np.repeat(np.arange(len(delivered)), sizes)
+        robot = receivers[message]
         slots = steps % self.n_slots
         kept = self._slot_step[slots] == steps  # else overwritten: far too old
-        unknown = ~kept | ~self._known[j, slots, origins]
+        unknown = ~kept | ~self._known[robot, slots, origins]
         usable = steps >= step - self.window
-        if (unknown & ~usable).any():
-            self.network.count_late()  # new to j but older than its replay window
+        late = np.unique(message[unknown & ~usable])  # new to the robot, older than its window
+        if len(late):
+            self.network.count_late(len(late))
         new = unknown & usable
-        if not new.any():
-            return step
-        self._known[j, slots[new], origins[new]] = True
-        return int(steps[new].min())
+        self._known[robot[new], slots[new], origins[new]] = True
+        np.minimum.at(first, robot[new], steps[new])
+        return first
 
     def latest_known(self, j: int, step: int) -> NDArray[np.int64]:
         """(m,) per origin robot: the latest step of the window whose reading robot j holds
