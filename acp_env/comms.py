@@ -116,8 +116,9 @@ class Network:
     ) -> None:
         """Broadcast at ``step``: ``payloads[(i, j)]`` from every robot i with ``senders[i]``.
 
-        Receivers that failed still get queued copies (the sender cannot know); they are never
-        read. One ``(m, m)`` uniform draw decides losses (see the module docstring).
+        Receivers that failed still get queued copies (the sender cannot know); they are counted
+        as dropped when due. One ``(m, m)`` uniform draw decides losses (see the module
+        docstring).
         """
         losses = rng.random((self.n_robots, self.n_robots)) < self.config.drop
         links = self.reachable(positions)
@@ -131,7 +132,8 @@ class Network:
             self.queues[i][j].append(Message(i, j, step, step + self.latency_steps, payload))
 
     def deliver(self, step: int, receivers: NDArray[np.bool_]) -> list[Message]:
-        """Every message due by ``step`` to a live receiver, in (receiver, sender, send) order."""
+        """Every message due by ``step`` to a live receiver, in (receiver, sender, send) order
+        (those due to a failed receiver are counted as dropped)."""
         out: list[Message] = []
         for j in range(self.n_robots):
             for i in range(self.n_robots):
@@ -142,4 +144,6 @@ class Network:
                         out.append(msg)
                         self._count("delivered")
                         self.received[j] += 1
+                    else:
+                        self._count("dropped")  # the receiver has failed
         return out

@@ -70,6 +70,7 @@ def test_failed_receivers_and_senders(small_floorplan: FloorPlan) -> None:
     assert net.totals["sent"] == 2  # robot 1 has failed: it sends nothing
     got = net.deliver(0, np.array([True, False, True]))
     assert [(m.sender, m.receiver) for m in got] == [(2, 0)]  # nothing read by a failed robot
+    assert net.totals == {"sent": 2, "delivered": 1, "dropped": 1, "late": 0}
 
 
 @settings(max_examples=30, deadline=None)

@@ -79,6 +79,12 @@ def test_a_failed_robot_is_terminated_and_stays_as_an_obstacle(mode: str) -> Non
     assert not u.alive[1] and u.alive[[0, 2, 3]].all()
     metrics = u.episode_metrics()
     assert metrics["robots_failed"] == 1 and metrics["first_failure_s"] == pytest.approx(1.0)
+    if mode == "decentralised":  # every message is delivered, dropped or still in flight
+        in_flight = sum(len(q) for row in u._beliefs.network.queues for q in row)
+        assert (
+            metrics["msgs_sent"] == metrics["msgs_delivered"] + metrics["msgs_dropped"] + in_flight
+        )
+        assert metrics["msgs_sent"] == 5 * 12 + 11 * 9  # robot 1 sends nothing from 1.0 s
 
 
 def test_shared_mode_knows_at_once_decentralised_after_the_timeout() -> None:
