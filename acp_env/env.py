@@ -29,7 +29,9 @@ from pettingzoo import ParallelEnv
 
 from acp_env.backend import env_kernels
 from acp_env.belief import ParticleFilter
+from acp_env.belief_sources import make_belief_source
 from acp_env.config import MapConfig, ScenarioConfig
+from acp_env.failures import FailureSchedule
 from acp_env.maps import FloorPlan
 from acp_env.observations import ObservationBuilder
 from acp_env.sensors import RFIDSensor
@@ -74,7 +76,20 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     (``physics_substeps`` pymunk steps), the child moves, every robot takes an RFID reading, the
     shared particle filter runs one iteration (predict → update with all readings → resample).
 
-    **Reward** (one team reward, the same for every robot), per step:
+    **Belief** (``belief.mode``): ``shared`` — the paper's one filter fed by every reading
+    (``belief``, and ``beliefs[i] is belief``); ``decentralised`` — every robot owns a filter
+    ``beliefs[i]`` fed over a simulated lossy, range-limited network (``comms`` block, see
+    :mod:`acp_env.belief_sources`, :mod:`acp_env.comms`, :mod:`acp_env.fusion`); its
+    observation's belief channel, its reward's belief terms and its infos come from its own
+    filter, while ``belief`` stays the oracle (every reading) on which completion is measured
+    and ``state()`` is built.
+
+    **Failures** (``robots.failures``, ``robots.failure_rate``): a failed robot brakes (its body
+    stays, an obstacle), reads and sends nothing; its agent is terminated that step and leaves
+    ``agents``. ``believed_alive(i)`` is the team robot i believes working: the truth in shared
+    mode, the teammates heard within ``comms.timeout`` in decentralised mode.
+
+    **Reward** (one team reward, the same for every robot in shared mode), per step:
     ``reward.entropy · ΔH_decrease + reward.accessible_mass · Δmass_decrease
     + reward.detection · true_detections − reward.collision · contact_events − reward.time · dt``,
     with H the spatial belief entropy [nats] on a ``reward.entropy_cell`` grid and mass the belief
@@ -90,13 +105,19 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     ``reading`` (bool), ``detected`` (bool, a true detection by this robot),
     ``collisions_robot_robot``, ``collisions_robot_wall`` (int, events this step), ``entropy``
     (float, [nats]), ``accessible_mass`` (float), ``pf_collapse`` (int, :data:`PF_COLLAPSE`:
-    0 none, 1 the particles were redrawn, 2 the update was skipped).
+    0 none, 1 the particles were redrawn, 2 the update was skipped). Decentralised mode adds
+    ``msgs_delivered``, ``msgs_dropped``, ``msgs_late`` (int, network totals this step) and
+    ``teammates_believed_alive`` (int); there ``entropy``, ``accessible_mass`` and
+    ``pf_collapse`` are those of the robot's own filter.
 
     **Episode metrics** (see DESIGN.md, "Metrics"; ``None`` for a time that did not happen) are
     not in the infos: :meth:`episode_metrics` gives the episode so far (after the last step: the
     finished one), and :attr:`last_episode_metrics` keeps the last finished episode's through
     ``reset`` (for wrappers that reset on their own, e.g. vector envs). ``info["episode"]`` is left
-    to Gymnasium's ``RecordEpisodeStatistics`` and SB3's ``Monitor``.
+    to Gymnasium's ``RecordEpisodeStatistics`` and SB3's ``Monitor``. Decentralised mode's
+    episode metrics add the network totals, replay counters and per-robot
+    ``robot{i}_completion_time_s`` and ``robot{i}_pf_collapses``; scenarios with failures add
+    ``robots_failed``, ``first_failure_s`` and ``completion_after_failure_s``.
 
     **Episode length.** ``episode.max_time`` [s], or ``max_cycles`` env steps (PettingZoo's
     argument, an alias: ``max_time = max_cycles · dt``).
@@ -190,28 +211,32 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             raise RuntimeError("step() called on a finished episode: call reset() first")
         velocities = self._velocities(actions)
         t0 = time.perf_counter()
+        failed = self._fail_robots(velocities)
         rr, rw = self.world.step(velocities)
         self.target.step(self.dt, self._rng)
         self._sense()
-        self.belief.step(self.robot_positions, self._readings, self.sensor, self._rng)
+        self._beliefs.step(self.steps, self.robot_positions, self._readings, self.alive, self._rng)
         self.sim_time += self.dt
         self.steps += 1
         reward = self._reward(rr, rw)
         terminated = self._is_terminated()
         truncated = not terminated and self.steps >= self.max_steps
+        ended = terminated or truncated or not self.alive.any()
         self._track()
         self._collisions += np.array([rr.sum() // 2, rw.sum()])
         self._wall_time += time.perf_counter() - t0
         obs = self._observe()
-        infos = {a: self._agent_info(i, rr, rw) for i, a in enumerate(self.agents)}
-        if terminated or truncated:
+        infos = {a: self._agent_info(self._index[a], rr, rw) for a in self.agents}
+        if ended:
             self.last_episode_metrics = self.episode_metrics()
         agents = self.agents
-        rewards = dict.fromkeys(agents, reward)
-        terminations = dict.fromkeys(agents, terminated)
+        rewards = {a: float(reward[self._index[a]]) for a in agents}
+        terminations = {a: terminated or bool(failed[self._index[a]]) for a in agents}
         truncations = dict.fromkeys(agents, truncated)
-        if terminated or truncated:
+        if ended:
             self.agents = []
+        elif failed.any():
+            self.agents = [a for a in agents if self.alive[self._index[a]]]
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terminations, truncations, infos
@@ -268,6 +293,35 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         """(2,) true target position [m]. Privileged: for evaluation and rendering only."""
         return self.target.position.copy()
 
+    @property
+    def beliefs(self) -> list[ParticleFilter]:
+        """The filter each robot plans and is rewarded on, ``beliefs[i]`` for ``robot_i``.
+
+        ``belief.mode: shared``: the shared filter ``belief`` for every robot;
+        ``decentralised``: each robot's own filter (``belief`` is then the oracle).
+        """
+        return self._beliefs.filters
+
+    def believed_alive(self, i: int) -> NDArray[np.bool_]:
+        """(m,) bool: the robots that robot i believes are working (itself included).
+
+        Shared belief: the truth. Decentralised: the teammates it heard from within
+        ``comms.timeout`` seconds.
+        """
+        return self._beliefs.believed_alive(i)
+
+    def agreed_belief(
+        self, i: int, every_s: float = 1.0, lag_s: float | None = None
+    ) -> ParticleFilter:
+        """A belief robot i can expect its teammates to hold too, to allocate on.
+
+        Shared: ``belief``. Decentralised with the ``readings`` fusion: a copy of its filter
+        after the last step of an ``every_s`` grid at least ``lag_s`` old, if it holds every
+        reading of the teammates it believes alive through it (see
+        :meth:`acp_env.belief_sources.DecentralisedBeliefs.agreed_belief`); else its own.
+        """
+        return self._beliefs.agreed_belief(i, every_s, lag_s)
+
     def annotate(self, **annotations: Any) -> None:
         """Drawing hook for policies; known keys (all optional, replaced when given):
 
@@ -296,6 +350,10 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             cfg.filter.resample,
             cfg.filter.ess_threshold,
         )
+        self._beliefs = make_belief_source(cfg, self.floorplan, self.sensor, self.belief, rng)
+        self._failures = FailureSchedule(cfg.robots, cfg.episode.dt)
+        self.alive = np.ones(self.n_robots, dtype=bool)  # robots that have not failed
+        self._first_failure: float | None = None
         self.sim_time = 0.0  # [s]
         self.steps = 0
         self._readings = np.zeros(self.n_robots, dtype=bool)
@@ -307,6 +365,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self._wall_time = 0.0
         self._accessible_mass = self.belief.accessible_mass()
         self._entropy = self.belief.spatial_entropy(cfg.reward.entropy_cell)
+        self._robot_mass, self._robot_entropy = self._robot_summaries()
+        self._robot_completion: list[float | None] = [None] * self.n_robots
         self.annotations = {}
 
     def _velocities(self, actions: Mapping[AgentID, Any]) -> NDArray[np.float64]:
@@ -385,27 +445,59 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             v[self._index[agent]] = a
         return v
 
+    def _fail_robots(self, velocities: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Robots failing at this step (m,) bool; failed robots brake (zero velocity)."""
+        if not self._failures.active:
+            return np.zeros(self.n_robots, dtype=bool)
+        failed = self._failures.due(self.sim_time, self.alive, self._rng)
+        if failed.any() and self._first_failure is None:
+            self._first_failure = self.sim_time
+        self.alive &= ~failed
+        velocities[~self.alive] = 0.0
+        return failed
+
     def _sense(self) -> None:
         # one draw per robot, in robot order: the same stream as a sensor.sample call per robot
         self._readings, self._detections = self.sensor.sample_many(
             self.world.positions, self.target.position, self._rng.random(self.n_robots)
         )
+        self._readings &= self.alive  # a failed robot reads nothing (its draw keeps the stream)
+        self._detections &= self.alive
         if self._detections.any() and self._first_detection is None:
             self._first_detection = self.sim_time + self.dt
 
-    def _reward(self, rr: NDArray[np.int64], rw: NDArray[np.int64]) -> float:
+    def _robot_summaries(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(m,) accessible mass and (m,) spatial entropy [nats] of each robot's belief."""
+        if self._beliefs.shared:
+            return (
+                np.full(self.n_robots, self._accessible_mass),
+                np.full(self.n_robots, self._entropy),
+            )
+        cell = self.config.reward.entropy_cell
+        return (
+            np.array([pf.accessible_mass() for pf in self.beliefs]),
+            np.array([pf.spatial_entropy(cell) for pf in self.beliefs]),
+        )
+
+    def _reward(self, rr: NDArray[np.int64], rw: NDArray[np.int64]) -> NDArray[np.float64]:
+        """(m,) rewards: the belief terms from each robot's own belief, the rest the team's."""
         w = self.config.reward
-        mass = self.belief.accessible_mass()
-        entropy = self.belief.spatial_entropy(w.entropy_cell)
+        self._accessible_mass = self.belief.accessible_mass()
+        self._entropy = self.belief.spatial_entropy(w.entropy_cell)
+        mass, entropy = self._robot_summaries()
         reward = (
-            w.entropy * (self._entropy - entropy)
-            + w.accessible_mass * (self._accessible_mass - mass)
+            w.entropy * (self._robot_entropy - entropy)
+            + w.accessible_mass * (self._robot_mass - mass)
             + w.detection * float(self._detections.sum())
             - w.collision * float(rr.sum() // 2 + rw.sum())
             - w.time * self.dt
         )
-        self._entropy, self._accessible_mass = entropy, mass
-        return float(reward)
+        self._robot_entropy, self._robot_mass = entropy, mass
+        cleared = (mass < self.config.episode.clear_threshold) & self.alive
+        for i in np.flatnonzero(cleared):
+            if self._robot_completion[i] is None:
+                self._robot_completion[i] = self.sim_time
+        return reward
 
     def _is_terminated(self) -> bool:
         mode = self.config.episode.mode
@@ -437,6 +529,9 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             self.belief.positions,
             self.belief.weights,
         )
+        if not self._beliefs.shared:  # each robot sees its own belief (state() the oracle's)
+            for o, pf in zip(obs, self.beliefs, strict=True):
+                o["belief"][0] = self._obs_builder.density(pf.positions, pf.weights)
         self._state_vectors = np.stack([o["state"] for o in obs])
         self._global_state = None  # built on demand by state()
         return {a: obs[self._index[a]] for a in self.agents}
@@ -448,9 +543,10 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             "detected": bool(self._detections[i]),
             "collisions_robot_robot": int(rr[i]),
             "collisions_robot_wall": int(rw[i]),
-            "entropy": float(self._entropy),
-            "accessible_mass": float(self._accessible_mass),
-            "pf_collapse": PF_COLLAPSE[self.belief.last_collapse],
+            "entropy": float(self._robot_entropy[i]),
+            "accessible_mass": float(self._robot_mass[i]),
+            "pf_collapse": PF_COLLAPSE[self.beliefs[i].last_collapse],
+            **self._beliefs.agent_info(i),
         }
 
     def episode_metrics(self) -> dict[str, Any]:
@@ -472,7 +568,24 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
                 float(np.mean(self._tracking_errors)) if self._tracking_errors else None
             ),
             "pf_collapses": self.belief.n_collapses,
+            **self._network_metrics(),
         }
+
+    def _network_metrics(self) -> dict[str, Any]:
+        """Metrics of the belief mode and of robot failures (empty for the paper's setting)."""
+        out: dict[str, Any] = dict(self._beliefs.metrics())
+        if not self._beliefs.shared:
+            for i, t in enumerate(self._robot_completion):
+                out[f"robot{i}_completion_time_s"] = t
+        if self._failures.active:
+            out["robots_failed"] = int((~self.alive).sum())
+            out["first_failure_s"] = self._first_failure
+            out["completion_after_failure_s"] = (
+                self._completion - self._first_failure
+                if self._completion is not None and self._first_failure is not None
+                else None
+            )
+        return out
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

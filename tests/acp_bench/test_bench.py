@@ -85,6 +85,17 @@ def test_quick_run_has_every_expected_params(quick_run: tuple[list[dict], Path])
                     assert (name, json.dumps(params, sort_keys=True)) in keys
             params = {"n_particles": n, "n_robots": 4, "backend": backend}
             assert ("pf_step_over_dense", json.dumps(params, sort_keys=True)) in keys
+        for network in ("perfect", "lossy"):  # decentralised beliefs beside the shared env
+            params = {
+                "scenario": "two_rooms",
+                "n_particles": 1000,
+                "n_robots": 4,
+                "belief_mode": "decentralised",
+                "network": network,
+                "backend": backend,
+            }
+            for name in ("env_steps_per_s", "decentralised_step_cost_over_shared"):
+                assert (name, json.dumps(params, sort_keys=True)) in keys
     if numba_available():  # side by side: a speed-up for every timed figure of both backends
         speedups = {
             (r["params"]["figure"], r["params"].get("n_particles"))
