@@ -20,6 +20,7 @@ import functools
 import math
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -50,6 +51,21 @@ PF_COLLAPSE: dict[str | None, int] = {None: 0, "reinit": 1, "skip": 2}
 redrawn over the free space and weighed; 2 (``"skip"``): no redrawn particle did either, so the
 update was skipped and the prior kept. ``episode_metrics()["pf_collapses"]`` counts 1 and 2.
 """
+
+
+@dataclass(frozen=True)
+class BeliefSummary:
+    """What a step's reward, termination and infos read of the beliefs, computed once per step
+    after the filters ran (:meth:`ACPParallelEnv._summarise`).
+
+    ``accessible_mass`` and ``entropy`` [nats] are the shared (oracle) filter's; ``robot_mass``
+    and ``robot_entropy`` (m,) each robot's own belief's (the shared values in shared mode).
+    """
+
+    accessible_mass: float
+    entropy: float
+    robot_mass: NDArray[np.float64]
+    robot_entropy: NDArray[np.float64]
 
 
 class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
@@ -137,6 +153,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         "is_parallelizable": True,
     }
 
+    _summary: BeliefSummary  # this step's belief summaries (set by reset and step)
+
     def __init__(self, config: ScenarioConfig, render_mode: str | None = None) -> None:
         modes = list(self.metadata["render_modes"])  # type: ignore[call-overload]
         if render_mode is not None and render_mode not in modes:
@@ -218,8 +236,12 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self._beliefs.step(self.steps, self.robot_positions, self._readings, self.alive, self._rng)
         self.sim_time += self.dt
         self.steps += 1
-        reward = self._reward(rr, rw)
-        terminated = self._is_terminated()
+        # the template: the belief summaries once, then pure functions of them
+        before = self._summary
+        self._summary = self._summarise()
+        reward = self._reward(before, self._summary, rr, rw)
+        terminated = self._is_terminated(self._summary)
+        self._record_completions(self._summary, terminated)
         truncated = not terminated and self.steps >= self.max_steps
         ended = terminated or truncated or not self.alive.any()
         self._track()
@@ -363,9 +385,7 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self._completion: float | None = None
         self._tracking_errors: list[float] = []
         self._wall_time = 0.0
-        self._accessible_mass = self.belief.accessible_mass()
-        self._entropy = self.belief.spatial_entropy(cfg.reward.entropy_cell)
-        self._robot_mass, self._robot_entropy = self._robot_summaries()
+        self._summary = self._summarise()
         self._robot_completion: list[float | None] = [None] * self.n_robots
         self.annotations = {}
 
@@ -466,52 +486,56 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         if self._detections.any() and self._first_detection is None:
             self._first_detection = self.sim_time + self.dt
 
-    def _robot_summaries(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(m,) accessible mass and (m,) spatial entropy [nats] of each robot's belief."""
-        if self._beliefs.shared:
-            return (
-                np.full(self.n_robots, self._accessible_mass),
-                np.full(self.n_robots, self._entropy),
-            )
+    def _summarise(self) -> BeliefSummary:
+        """The beliefs' summaries of this step (see :class:`BeliefSummary`)."""
         cell = self.config.reward.entropy_cell
-        return (
-            np.array([pf.accessible_mass() for pf in self.beliefs]),
-            np.array([pf.spatial_entropy(cell) for pf in self.beliefs]),
-        )
+        mass = self.belief.accessible_mass()
+        entropy = self.belief.spatial_entropy(cell)
+        if self._beliefs.shared:
+            robot_mass = np.full(self.n_robots, mass)
+            robot_entropy = np.full(self.n_robots, entropy)
+        else:
+            robot_mass = np.array([pf.accessible_mass() for pf in self.beliefs])
+            robot_entropy = np.array([pf.spatial_entropy(cell) for pf in self.beliefs])
+        return BeliefSummary(mass, entropy, robot_mass, robot_entropy)
 
-    def _reward(self, rr: NDArray[np.int64], rw: NDArray[np.int64]) -> NDArray[np.float64]:
-        """(m,) rewards: the belief terms from each robot's own belief, the rest the team's."""
+    def _reward(
+        self,
+        before: BeliefSummary,
+        now: BeliefSummary,
+        rr: NDArray[np.int64],
+        rw: NDArray[np.int64],
+    ) -> NDArray[np.float64]:
+        """(m,) rewards of the step from ``before`` to ``now``: the belief terms from each
+        robot's own belief, the rest the team's."""
         w = self.config.reward
-        self._accessible_mass = self.belief.accessible_mass()
-        self._entropy = self.belief.spatial_entropy(w.entropy_cell)
-        mass, entropy = self._robot_summaries()
-        reward = (
-            w.entropy * (self._robot_entropy - entropy)
-            + w.accessible_mass * (self._robot_mass - mass)
+        return (
+            w.entropy * (before.robot_entropy - now.robot_entropy)
+            + w.accessible_mass * (before.robot_mass - now.robot_mass)
             + w.detection * float(self._detections.sum())
             - w.collision * float(rr.sum() // 2 + rw.sum())
             - w.time * self.dt
         )
-        self._robot_entropy, self._robot_mass = entropy, mass
-        cleared = (mass < self.config.episode.clear_threshold) & self.alive
+
+    def _is_terminated(self, now: BeliefSummary) -> bool:
+        """Whether the episode's task is done: the accessible region cleared (``clear``), a
+        true detection (``find``); never in ``track``."""
+        mode = self.config.episode.mode
+        if mode == "clear":
+            return bool(now.accessible_mass < self.config.episode.clear_threshold)
+        if mode == "find":
+            return bool(self._detections.any())
+        return False
+
+    def _record_completions(self, now: BeliefSummary, terminated: bool) -> None:
+        """The team's completion time (at termination) and each live robot's (its own belief
+        cleared), the first time each happens."""
+        if terminated and self._completion is None:
+            self._completion = self.sim_time
+        cleared = (now.robot_mass < self.config.episode.clear_threshold) & self.alive
         for i in np.flatnonzero(cleared):
             if self._robot_completion[i] is None:
                 self._robot_completion[i] = self.sim_time
-        return reward
-
-    def _is_terminated(self) -> bool:
-        mode = self.config.episode.mode
-        if mode == "clear":
-            done = self._accessible_mass < self.config.episode.clear_threshold
-            if done and self._completion is None:
-                self._completion = self.sim_time
-            return bool(done)
-        if mode == "find":
-            done = bool(self._detections.any())
-            if done and self._completion is None:
-                self._completion = self.sim_time
-            return done
-        return False
 
     def _track(self) -> None:
         if self._first_detection is not None:
@@ -543,8 +567,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             "detected": bool(self._detections[i]),
             "collisions_robot_robot": int(rr[i]),
             "collisions_robot_wall": int(rw[i]),
-            "entropy": float(self._robot_entropy[i]),
-            "accessible_mass": float(self._robot_mass[i]),
+            "entropy": float(self._summary.robot_entropy[i]),
+            "accessible_mass": float(self._summary.robot_mass[i]),
             "pf_collapse": PF_COLLAPSE[self.beliefs[i].last_collapse],
             **self._beliefs.agent_info(i),
         }
@@ -562,8 +586,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             "collisions_robot_wall": int(self._collisions[1]),
             "steps": self.steps,
             "sim_time_s": self.sim_time,
-            "final_entropy": self._entropy,
-            "final_accessible_mass": self._accessible_mass,
+            "final_entropy": self._summary.entropy,
+            "final_accessible_mass": self._summary.accessible_mass,
             "tracking_error_m": (
                 float(np.mean(self._tracking_errors)) if self._tracking_errors else None
             ),
