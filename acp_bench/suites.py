@@ -284,7 +284,8 @@ def dense_update(
     if not np.isfinite(top):
         return log_weights
     shifted = log_w - top
-    return shifted - math.log(np.exp(shifted).sum())
+    out: FloatArray = shifted - math.log(np.exp(shifted).sum())
+    return out
 
 
 def dense_pf_step(

@@ -174,7 +174,7 @@ class DecentralisedBeliefs:
         last = self._heard[i]
         if isinstance(self.fusion, ReadingsFusion):  # relayed readings prove life too
             last = np.maximum(last, self.fusion.latest_known(i, self._step))
-        believed = self._step - last <= self.timeout_steps
+        believed: NDArray[np.bool_] = self._step - last <= self.timeout_steps
         believed[i] = self._alive[i]
         return believed
 

@@ -68,7 +68,7 @@ class BeliefSummary:
     robot_entropy: NDArray[np.float64]
 
 
-class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
+class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):  # type: ignore[misc,unused-ignore]
     """Active cooperative perception: find a child with a team of robots and a shared belief.
 
     **Agents.** ``robot_0 … robot_{m-1}``. All robots act at once (parallel API).
@@ -190,10 +190,10 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
 
     # ------------------------------------------------------------------ PettingZoo API
 
-    def observation_space(self, agent: AgentID) -> spaces.Space:
+    def observation_space(self, agent: AgentID) -> spaces.Space[Any]:
         return self.observation_spaces[agent]
 
-    def action_space(self, agent: AgentID) -> spaces.Space:
+    def action_space(self, agent: AgentID) -> spaces.Space[Any]:
         return self.action_spaces[agent]
 
     def reset(
@@ -284,7 +284,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             from acp_env.render import Renderer  # pygame only when drawing
 
             self._renderer = Renderer(self, self.render_mode)
-        return self._renderer.draw()
+        frame: NDArray[np.uint8] | None = self._renderer.draw()
+        return frame
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -397,7 +398,7 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         if kernels is not None:
             finite, scaled = kernels.velocities(v, float(self.config.robots.max_speed))
             if finite:
-                return scaled
+                return np.asarray(scaled, dtype=np.float64)
         if not np.isfinite(v).all():
             bad = [a for a in actions if not np.isfinite(v[self._index[a]]).all()]
             raise ValueError(

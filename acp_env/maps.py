@@ -36,6 +36,7 @@ __all__ = ["Door", "FloorPlan", "Rect"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
 
 
 @dataclass(frozen=True)
@@ -71,7 +72,9 @@ class Door:
     robot_passable: bool
 
 
-def _subtract_intervals(lo: float, hi: float, cuts: list[tuple[float, float]]) -> list[tuple]:
+def _subtract_intervals(
+    lo: float, hi: float, cuts: list[tuple[float, float]]
+) -> list[tuple[float, float]]:
     pieces = [(lo, hi)]
     for c0, c1 in cuts:
         nxt = []
@@ -327,7 +330,10 @@ class FloorPlan:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         kernels = env_kernels()
         if kernels is not None:
-            return kernels.free_rect_index(np.ascontiguousarray(pts), *self.kernel_geometry())
+            index: IntArray = kernels.free_rect_index(
+                np.ascontiguousarray(pts), *self.kernel_geometry()
+            )
+            return index
         rows, cols = self.shape
         inv = 1.0 / self.cell_size
         # Points off the raster (and NaN) clamp onto its border cells, which are walls (-1).
@@ -348,11 +354,14 @@ class FloorPlan:
                 hit = (k >= 0) & (x >= b[:, 0]) & (x <= b[:, 1]) & (y >= b[:, 2]) & (y <= b[:, 3])
                 res[hit] = k[hit]
             label[edge] = res
-        return label
+        return np.asarray(label, dtype=np.int64)
 
     def rect_accessible(self, rect_index: NDArray[np.int64]) -> BoolArray:
         """(N,) True where a ``free_rect_index`` result is in robot-accessible space."""
-        return (rect_index >= 0) & np.take(self._free_accessible, np.maximum(rect_index, 0))
+        accessible: BoolArray = (rect_index >= 0) & np.take(
+            self._free_accessible, np.maximum(rect_index, 0)
+        )
+        return accessible
 
     def is_valid(self, points: FloatArray) -> BoolArray:
         """(N,) True where a point is inside some room or door (not in a wall, not outside)."""
@@ -370,7 +379,7 @@ class FloorPlan:
     def clearance_at(self, points: FloatArray) -> NDArray[np.float32]:
         """(N,) distance [m] from each point's cell to the nearest place robots cannot be."""
         r, c = self.world_to_cell(points)
-        return self.clearance[r, c]
+        return np.asarray(self.clearance[r, c], dtype=np.float32)
 
     def segments_free(
         self,

@@ -78,7 +78,8 @@ class ObservationBuilder:
         r = ((points[:, 1] - o[1]) * (1.0 / self.cell)).astype(np.intp)
         np.minimum(np.maximum(c, 0, out=c), w - 1, out=c)
         np.minimum(np.maximum(r, 0, out=r), h - 1, out=r)
-        return r * w + c
+        cells: NDArray[np.intp] = r * w + c
+        return cells
 
     def density(
         self,

@@ -59,7 +59,7 @@ def make_policy(name: str, env: Any, **kwargs: Any) -> Policy:
 
     factory = load_entry_point(eps[name])
     try:
-        policy = factory(env, **kwargs)
+        policy: Policy = factory(env, **kwargs)
     except TypeError as exc:
         raise ValueError(
             f"policy '{name}' does not accept options {sorted(kwargs)}: {exc}"

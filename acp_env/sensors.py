@@ -238,7 +238,10 @@ class RFIDSensor:
         )
         with np.errstate(divide="ignore"):
             values = np.log(likelihood)
-        return kernels.sum_log_likelihood(prior, robot, point, values, z, self.fp, self._log_rest)
+        total: FloatArray = kernels.sum_log_likelihood(
+            prior, robot, point, values, z, self.fp, self._log_rest
+        )
+        return total
 
     def sample_many(
         self, robot_xy: FloatArray, target_xy: FloatArray, uniforms: FloatArray
@@ -254,7 +257,7 @@ class RFIDSensor:
             raise ValueError(f"sample_many: {len(xy)} robot positions but {len(u)} uniforms")
         kernels = env_kernels()
         if kernels is not None:
-            return kernels.sample_readings(
+            result: tuple[NDArray[np.bool_], NDArray[np.bool_]] = kernels.sample_readings(
                 xy,
                 float(target_xy[0]),
                 float(target_xy[1]),
@@ -267,6 +270,7 @@ class RFIDSensor:
                 bool(self.occlusion),
                 *self._geometry(),
             )
+            return result
         readings = np.zeros(len(xy), dtype=bool)
         detections = np.zeros(len(xy), dtype=bool)
         for i in range(len(xy)):

@@ -39,7 +39,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from acp_env.config import short_repr
+from acp_env.yaml_io import short_repr
 from acp_eval.config import SPEC_COLUMNS, TAIL_COLUMNS
 from acp_eval.specs import EpisodeSpec
 
