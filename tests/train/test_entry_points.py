@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import yaml
 
 import acp_bench.harness
 import acp_env
@@ -55,7 +56,7 @@ def test_acp_train_then_method_sb3(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     scenario = tmp_path / "small.yaml"
-    scenario.write_text(json.dumps(small_scenario.model_dump(mode="json")))
+    scenario.write_text(yaml.safe_dump(small_scenario.model_dump(mode="json")))  # inf as .inf
     config = tmp_path / "tiny.yaml"
     config.write_text(
         json.dumps(

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from acp_env.config import ScenarioConfig
 from train.config import load_train_config
@@ -23,7 +24,7 @@ ACP = [sys.executable, "-c", "import sys; from acp_env.cli import main; sys.exit
 
 def tiny_config(small_scenario: ScenarioConfig, tmp_path: Path, total_steps: int) -> Path:
     scenario = tmp_path / "small.yaml"
-    scenario.write_text(json.dumps(small_scenario.model_dump(mode="json")))
+    scenario.write_text(yaml.safe_dump(small_scenario.model_dump(mode="json")))  # inf as .inf
     config = {
         "name": "tiny",
         "total_steps": total_steps,

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 import torch
+import yaml
 from stable_baselines3.common.logger import configure
 
 import acp_env
@@ -44,7 +45,7 @@ TINY: dict[str, Any] = {  # a few seconds: 2 copies x 2 robots of the small map,
 
 def _tiny(small_scenario: ScenarioConfig, tmp_path: Path, **env: Any) -> dict[str, Any]:
     path = tmp_path / "small.yaml"
-    path.write_text(json.dumps(small_scenario.model_dump(mode="json")))
+    path.write_text(yaml.safe_dump(small_scenario.model_dump(mode="json")))  # inf as .inf
     return {**TINY, "env": {**TINY["env"], "scenario": str(path), **env}}
 
 
