@@ -23,7 +23,15 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, get_args, get_origin
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializerFunctionWrapHandler,
+    ValidationError,
+    model_serializer,
+    model_validator,
+)
 
 __all__ = [
     "CoordinationConfig",
@@ -34,6 +42,7 @@ __all__ = [
     "ObservationConfig",
     "RewardConfig",
     "RobotsConfig",
+    "SENSOR_PRESETS",
     "RoomConfig",
     "ScenarioConfig",
     "ScenarioError",
@@ -130,15 +139,47 @@ class TargetConfig(_Frozen):
     margin: float = Field(default=0.2, ge=0.0, le=1.0)  # keeps this far from walls [m]
 
 
-class SensorConfig(_Frozen):
-    """RFID reader: P(z=True | d) = fp + (1 - fp - fn) · ½ erfc((d - r50) / (√2 spread))."""
+SENSOR_PRESETS: dict[str, dict[str, float]] = {
+    # The paper's Fig. 4 reading: the detection image "is 2 x 2 meters" (this project's erfc fit).
+    "paper": {"r50": 0.64, "spread": 0.197, "max_range": 1.2},
+    # The authors' code (jmisrbackup/monarch_active_perception @ 610bc33): the same 65 x 65 image,
+    # config/sensormodel.png, read at 0.06 m per pixel by the particle filter
+    # (simulation_coop_4.launch, rfid_map_resolution), i.e. 3.9 x 3.9 m; least-squares erfc fit
+    # over the inscribed disc (rms 0.016); max_range is the code's getMaximumSensorRange(),
+    # half the image diagonal, hypot(65, 65) * 0.06 / 2 = 2.758 m. (The planner reads the image
+    # at 0.05 m per pixel: r50 = 1.04 m, spread = 0.321 m, range 2.30 m.)
+    "authors_code": {"r50": 1.248, "spread": 0.386, "max_range": 2.758},
+}
+"""Named reader models: values of ``r50``, ``spread`` and ``max_range`` [m]."""
 
+SensorPreset = Literal["paper", "authors_code"]
+
+
+class SensorConfig(_Frozen):
+    """RFID reader: P(z=True | d) = fp + (1 - fp - fn) · ½ erfc((d - r50) / (√2 spread)).
+
+    ``preset`` names the reader's shape (:data:`SENSOR_PRESETS`): it supplies ``r50``,
+    ``spread`` and ``max_range``; any of the three given explicitly replaces the preset's value.
+    A dump leaves out the values equal to the preset's, so that changing the preset of a dumped
+    configuration (``load_scenario(cfg, {"sensor.preset": ...})``) changes them too.
+    """
+
+    preset: SensorPreset = "paper"
     r50: float = Field(default=0.64, gt=0.0, le=20.0)  # range of 50 % detection [m]
     spread: float = Field(default=0.197, gt=0.0, le=10.0)  # erfc width [m]
     max_range: float = Field(default=1.2, gt=0.0, le=50.0)  # p is 0 beyond this [m]
     fn: float = Field(default=0.0, ge=0.0, lt=1.0)  # false-negative rate
     fp: float = Field(default=0.0, ge=0.0, lt=1.0)  # false-positive rate
     occlusion: bool = False  # walls block the reader (p falls to fp behind a wall)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_preset(cls, data: Any) -> Any:
+        if isinstance(data, Mapping):
+            preset = data.get("preset", "paper")
+            if isinstance(preset, str) and preset in SENSOR_PRESETS:
+                return {**SENSOR_PRESETS[preset], **data}
+        return data  # an unknown preset is reported by the field's own validation
 
     @model_validator(mode="after")
     def _rates(self) -> SensorConfig:
@@ -147,6 +188,14 @@ class SensorConfig(_Frozen):
         if self.max_range <= self.r50:
             raise ValueError(f"max_range ({self.max_range}) must exceed r50 ({self.r50})")
         return self
+
+    @model_serializer(mode="wrap")
+    def _drop_preset_values(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        out: dict[str, Any] = handler(self)
+        for key, value in SENSOR_PRESETS[self.preset].items():
+            if key in out and out[key] == value:
+                del out[key]
+        return out
 
 
 class FilterConfig(_Frozen):
