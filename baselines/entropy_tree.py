@@ -7,20 +7,35 @@ their log-likelihood), the log ``s`` of the unnormalised weight mass and the mea
 ``b``, so that the Shannon entropy is ``s − b``. A child's entropy needs only its parent's ``s``,
 ``b`` and row at the child's own particles (:func:`child_stats`). :class:`Belief` holds the
 particles, :class:`Tree` the nodes; :mod:`baselines.rrt_star` grows the tree.
+
+Every node also has a key, the number choose-parent and rewire minimise, derived from its
+parent's by a key rule: :class:`GainKeys` (this project's planner, the growth cost Σ (H_k − H_0)
+along the path) or :class:`NodeCost` (the authors' code, a weighted sum of the node's own
+entropy, its distance to the nearest particle and its path length).
 """
 
 from __future__ import annotations
 
 import bisect
 import math
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from acp_env.sensors import RFIDSensor
 
-__all__ = ["MIN_NEGATIVE_LIKELIHOOD", "Belief", "Reading", "Tree", "child_stats"]
+__all__ = [
+    "MIN_NEGATIVE_LIKELIHOOD",
+    "Belief",
+    "GainKeys",
+    "KeyRule",
+    "NodeCost",
+    "Reading",
+    "Tree",
+    "child_stats",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -101,23 +116,119 @@ class Belief:
         return Reading((idx + lo).astype(np.int64), v, em1, (em1 + 1.0) * v)
 
 
+class KeyRule(Protocol):
+    """How a node's key (what choose-parent, rewire and the least-cost path rule minimise)
+    follows from its parent's and its own state."""
+
+    @property
+    def uses_particle_distance(self) -> bool:
+        """True if the key needs each node's distance to the nearest particle (``Tree.pull``)."""
+        ...
+
+    def child_keys(
+        self,
+        tree: Tree,
+        parents: IntArray,
+        xy: FloatArray,
+        pull: FloatArray,
+        s: FloatArray,
+        b: FloatArray,
+    ) -> FloatArray:
+        """(k,) keys of k children at ``xy`` (k, 2) [m] (distance ``pull`` (k,) [m] to the
+        nearest particle) under ``parents`` (k,), with their stats ``s``, ``b`` (k,)."""
+        ...
+
+
+class GainKeys:
+    """This project's growth cost: the parent's key plus ``H_k − H_0`` [nats], i.e. minus the
+    information gained along the path, each gain counted once for every later node."""
+
+    uses_particle_distance = False
+
+    def child_keys(
+        self,
+        tree: Tree,
+        parents: IntArray,
+        xy: FloatArray,
+        pull: FloatArray,
+        s: FloatArray,
+        b: FloatArray,
+    ) -> FloatArray:
+        return tree.keys[parents] + (s - b - tree.offset)
+
+
+@dataclass(frozen=True)
+class NodeCost:
+    """The authors' node cost (``motion_planner_coop.py``, ``rrt_entropy_bias``,
+    ``rrt_nearest_part_bias``, ``rrt_total_dist_bias`` of ``simulation_coop_4.launch``)::
+
+        C_k = entropy · H_k + particle_distance · d_k + path_length · L_k
+
+    ``H_k`` [nats]: the Shannon entropy of the weights after negative readings along the path
+    root → k (the eq. 2 constant, the same for every node, is left out); a node with no particle
+    in range keeps its parent's weights and entropy. ``d_k`` [m]: distance from the node to the
+    nearest particle, a pull towards the particles when no reading gains anything. ``L_k`` [m]:
+    the path length from the root. Not accumulated: a node's cost is its own.
+    """
+
+    entropy: float = 10.0
+    particle_distance: float = 0.2
+    path_length: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("entropy", "particle_distance", "path_length"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"NodeCost.{name} must be a finite float >= 0, got {value!r}")
+
+    @property
+    def uses_particle_distance(self) -> bool:
+        return self.particle_distance != 0.0
+
+    def child_keys(
+        self,
+        tree: Tree,
+        parents: IntArray,
+        xy: FloatArray,
+        pull: FloatArray,
+        s: FloatArray,
+        b: FloatArray,
+    ) -> FloatArray:
+        edge = np.hypot(*(np.reshape(xy, (-1, 2)) - tree.nodes[parents]).T)
+        return (
+            self.entropy * (s - b)
+            + self.particle_distance * pull
+            + self.path_length * (tree.length[parents] + edge)
+        )
+
+
 class Tree:
     """The planner's working state (preallocated arrays), grown by :func:`plan` through
     :func:`choose_parent` and :func:`rewire`; the maths lives in the functions around it.
     :class:`PlanResult` is the stable view of it.
 
     The nodes' own readings live in flat buffers (CSR: ``own_start``, ``own_len``); slot 0 is
-    the padding entry (scratch column, v = 0).
+    the padding entry (scratch column, v = 0). ``rule`` derives a node's key from its parent's.
     """
 
     def __init__(
-        self, capacity: int, start: FloatArray, clearance: float, belief: Belief, b0: float
+        self,
+        capacity: int,
+        start: FloatArray,
+        clearance: float,
+        belief: Belief,
+        b0: float,
+        rule: KeyRule | None = None,
+        pull: float = 0.0,
     ) -> None:
         self.belief = belief
+        self.rule: KeyRule = GainKeys() if rule is None else rule
         self.nodes = np.zeros((capacity, 2))
         self.parents = np.full(capacity, -1, dtype=np.int64)
         self.depths = np.zeros(capacity, dtype=np.int64)
-        self.keys = np.zeros(capacity)  # accumulated growth cost [nats]
+        self.keys = np.zeros(capacity)  # the rule's key (GainKeys: accumulated growth cost [nats])
+        self.length = np.zeros(capacity)  # path length from the root [m]
+        self.pull = np.zeros(capacity)  # distance to the nearest particle [m] (if the rule uses it)
         self.offset = -b0  # the root's Shannon entropy: keys are −(accumulated gain) [nats]
         self.s = np.zeros(capacity)  # log of the unnormalised weight mass
         self.b = np.zeros(capacity)  # mean unnormalised log-weight; Shannon entropy = s − b
@@ -133,6 +244,7 @@ class Tree:
         self.nodes[0] = start
         self.clearance[0] = clearance
         self.b[0] = b0
+        self.pull[0] = pull
         self.n = 1
 
     def _store(self, k: int, reading: Reading) -> None:
@@ -158,14 +270,19 @@ class Tree:
         reading: Reading,
         s: float,
         b: float,
+        key: float,
+        pull: float = 0.0,
     ) -> int:
+        """Add the node at ``xy`` under ``parent`` with its stats and key (from ``rule``)."""
         k = self.n
         self.nodes[k] = xy
         self.clearance[k] = clearance
         self.parents[k] = parent
         self.depths[k] = self.depths[parent] + 1
+        self.length[k] = self.length[parent] + math.dist(xy, self.nodes[parent])
+        self.pull[k] = pull
         self.s[k], self.b[k] = s, b
-        self.keys[k] = self.keys[parent] + (s - b - self.offset)
+        self.keys[k] = key
         self.rows[k] = self.rows[parent]
         self.rows[k, reading.cols] += reading.v
         self._store(k, reading)
@@ -205,7 +322,8 @@ class Tree:
         return child_stats(log_w, self.s[parents], self.b[parents], expm1_v, exp_v_times_v)
 
     def recompute(self, levels: list[list[int]]) -> None:
-        """Depths, rows, entropies and keys of ``levels`` (top first) from their parents."""
+        """Depths, path lengths, rows, entropies and keys of ``levels`` (top first) from their
+        parents."""
         for level in levels:
             ks = np.asarray(level, dtype=np.int64)
             ps = self.parents[ks]
@@ -215,5 +333,6 @@ class Tree:
             self.rows[ks] = self.rows[ps]
             self.rows[ks[:, None], cols] += self.buf_v[slots]  # padding: 0 to the scratch column
             self.depths[ks] = self.depths[ps] + 1
+            self.length[ks] = self.length[ps] + np.hypot(*(self.nodes[ks] - self.nodes[ps]).T)
             self.s[ks], self.b[ks] = s, b
-            self.keys[ks] = self.keys[ps] + (s - b - self.offset)
+            self.keys[ks] = self.rule.child_keys(self, ps, self.nodes[ks], self.pull[ks], s, b)

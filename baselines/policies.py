@@ -19,16 +19,35 @@ random         (acp_env) a random velocity held for a second
 Replanning (paper III-C): every ``replan_period_s`` seconds for the whole team, and at once for
 a robot whose path is done or that is stuck. Allocation happens only at replanning.
 
-The project's addition: when the fixed-depth tree cannot reach any of a robot's particles (the
-best path gains no information: every node is out of sensor range of them), the robot takes a
-grid route towards the nearest of its particles instead of wandering; with ``reach_fallback=False``
-the paper's behaviour (follow the uninformative path) is kept.
+Planner profiles (``profile=``, :data:`PLANNER_PROFILES`): what the paper leaves open about the
+tree planner and its replanning, as a frozen :class:`PlannerProfile`.
+
+* ``"acp"`` — this project's planner: a fixed-depth tree (``horizon`` caps the depth), 100
+  iterations of 1 m steps, half the samples near particles, the path to the deepest node of
+  least accumulated entropy (growth minimises the information gained along the path), the whole
+  team replanning every 5 s. When the tree cannot reach any of a robot's particles (the best path
+  gains no information) the robot takes a grid route towards the nearest of them instead of
+  wandering (``reach_fallback``).
+* ``"authors"`` — the authors' code (``motion_planner_coop.py`` at commit 610bc33 of
+  jmisrbackup/monarch_active_perception, with the parameters of ``simulation_coop_4.launch``): 500
+  iterations of 0.5 m steps, every sample drawn among the robot's allocated particles, the node
+  cost 10·H + 0.2·(distance to the nearest allocated particle) + 0.05·(path length)
+  (:class:`~baselines.rrt_star.NodeCost`), the path to the least-cost node, ``horizon`` (their
+  "max path size") a minimum length that stops growth early rather than a depth cap, and
+  event-driven replanning only: when a robot's path is finished or it is stuck (their
+  move_base goal succeeded or failed). No reach fallback: the distance term pulls the tree to the
+  particles.
+
+Any of ``step``, ``n_iterations``, ``particle_bias``, ``reach_fallback``, ``replan_period_s``
+given explicitly replaces the profile's value.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -38,12 +57,14 @@ from acp_env.belief import ParticleFilter
 from acp_env.env import ACPParallelEnv
 from baselines.allocation import allocate, fixed_area_bounds, fixed_area_owners
 from baselines.navigation import GridRoutes, PathFollower, segment_clear
-from baselines.rrt_star import RRTStarConfig, plan
+from baselines.rrt_star import NodeCost, RRTStarConfig, plan
 
 __all__ = [
+    "PLANNER_PROFILES",
     "EntropyPlannerPolicy",
     "GreedyPolicy",
     "LawnmowerPolicy",
+    "PlannerProfile",
     "ScriptedPolicy",
     "make_fixed_area",
     "make_greedy",
@@ -55,6 +76,56 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 Actions = dict[str, NDArray[np.float32]]
+
+
+@dataclass(frozen=True)
+class PlannerProfile:
+    """The tree planner's parameters and rules and the replanning rule of one planner profile.
+
+    ``tree``: the :class:`~baselines.rrt_star.RRTStarConfig` (its ``horizon`` is replaced by the
+    policy's); ``replan_period_s`` [s]: the whole team replans this often (``math.inf``: only a
+    robot whose path is done or that is stuck replans); ``reach_fallback``: a robot whose best
+    path gains nothing takes a grid route to its particles.
+    """
+
+    name: str
+    tree: RRTStarConfig
+    replan_period_s: float
+    reach_fallback: bool
+
+
+PLANNER_PROFILES: dict[str, PlannerProfile] = {
+    "acp": PlannerProfile(
+        name="acp",
+        tree=RRTStarConfig(step=1.0, n_iterations=100, particle_bias=0.5),
+        replan_period_s=5.0,
+        reach_fallback=True,
+    ),
+    "authors": PlannerProfile(
+        name="authors",
+        tree=RRTStarConfig(
+            step=0.5,  # rrt_eta
+            n_iterations=500,  # max_rrt_iterations
+            near_radius=0.5,  # min(gamma_rrg·sqrt(log n / n), rrt_eta) <= rrt_eta
+            particle_bias=1.0,  # sample_from_particles: every sample is an allocated particle
+            particle_jitter=0.0,
+            node_cost=NodeCost(entropy=10.0, particle_distance=0.2, path_length=0.05),
+            path_rule="least_cost",  # get_best_path: argmin of the node costs
+            horizon_rule="min_length",  # stop once informative and len(path) > max_path_size
+        ),
+        replan_period_s=math.inf,  # active_perception_task_node: a new goal when one ends
+        reach_fallback=False,
+    ),
+}
+"""The planner profiles by name (see the module docstring)."""
+
+DEFAULT_PROFILE = "acp"
+
+
+def _profile(name: str) -> PlannerProfile:
+    if name not in PLANNER_PROFILES:
+        raise ValueError(f"profile must be one of {sorted(PLANNER_PROFILES)}, got {name!r}")
+    return PLANNER_PROFILES[name]
 
 
 class ScriptedPolicy:
@@ -168,15 +239,18 @@ class EntropyPlannerPolicy(ScriptedPolicy):
 
     ``allocation``: ``"dwaa"`` (paper III-C; ``variant`` ``"paper"`` or ``"consistent"``),
     ``"none"`` or ``"fixed_area"``. ``belief``: ``"shared"`` (the env's PF, fed by every robot)
-    or ``"own"`` (each robot its own PF fed only by its own readings). ``horizon`` is the
-    paper's maximum path size K; ``step`` [m] the tree's steering step; ``n_iterations`` the
-    tree's sampling budget; ``particle_bias`` the share of tree samples drawn near the robot's
-    particles. ``reachable_only`` allocates and plans on the particles in the region robots can
-    reach only: the paper allocates every particle, so once most of the belief sits in a room the
-    robots cannot enter (two_rooms, corridor), most robots are allocated particles they cannot
-    clear. The defaults (100 iterations, bias 0.5, replanning every 5 s) were chosen on
-    short two_rooms runs: they keep one replanning near 10 ms (BENCHMARKS.md) and cleared more
-    belief mass than a bias of 0.2 or replanning every 3 s.
+    or ``"own"`` (each robot its own PF fed only by its own readings). ``profile``: the planner
+    profile (:data:`PLANNER_PROFILES`), which sets the tree's parameters and rules and the
+    replanning; ``horizon`` is the paper's maximum path size K (a depth cap or, ``"authors"``, a
+    minimum length); ``step`` [m] the tree's steering step; ``n_iterations`` the tree's sampling
+    budget; ``particle_bias`` the share of tree samples drawn near the robot's particles; these
+    three, ``reach_fallback`` and ``replan_period_s`` default to the profile's values.
+    ``reachable_only`` allocates and plans on the particles in the region robots can reach only:
+    the paper allocates every particle, so once most of the belief sits in a room the robots
+    cannot enter, the robots it goes to have nothing they can clear. The ``"acp"`` values (100
+    iterations, bias 0.5, replanning every 5 s) were chosen on short runs of the first two_rooms
+    layout (now two_rooms_end): they keep one replanning near 10 ms (BENCHMARKS.md) and cleared
+    more belief mass than a bias of 0.2 or replanning every 3 s.
     """
 
     def __init__(
@@ -187,13 +261,14 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         allocation: Literal["dwaa", "none", "fixed_area"] = "dwaa",
         belief: Literal["shared", "own"] = "shared",
         variant: Literal["paper", "consistent"] = "paper",
+        profile: str = DEFAULT_PROFILE,
         horizon: int = 20,
-        step: float = 1.0,
-        n_iterations: int = 100,
-        particle_bias: float = 0.5,
-        reach_fallback: bool = True,
+        step: float | None = None,
+        n_iterations: int | None = None,
+        particle_bias: float | None = None,
+        reach_fallback: bool | None = None,
         reachable_only: bool = False,
-        replan_period_s: float = 5.0,
+        replan_period_s: float | None = None,
         **follower: Any,
     ) -> None:
         if allocation not in ("dwaa", "none", "fixed_area"):
@@ -211,10 +286,23 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         self.allocation = allocation
         self.belief_mode = belief
         self.variant = variant
-        self.rrt = RRTStarConfig(
-            horizon=horizon, step=step, n_iterations=n_iterations, particle_bias=particle_bias
+        self.profile = _profile(profile)
+        tree = self.profile.tree
+        step = tree.step if step is None else step
+        self.rrt = dataclasses.replace(
+            tree,
+            horizon=horizon,
+            step=step,
+            # a profile's near radius is a multiple of its step: it scales with a step given
+            near_radius=None if tree.near_radius is None else tree.near_radius * step / tree.step,
+            n_iterations=tree.n_iterations if n_iterations is None else n_iterations,
+            particle_bias=tree.particle_bias if particle_bias is None else particle_bias,
         )
-        self.reach_fallback = reach_fallback
+        self.reach_fallback = (
+            self.profile.reach_fallback if reach_fallback is None else reach_fallback
+        )
+        if replan_period_s is None:
+            replan_period_s = self.profile.replan_period_s
         self.reachable_only = reachable_only
         base = env.unwrapped
         self.radius = base.config.robots.radius

@@ -77,17 +77,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from acp_env.belief import entropy_upper_bound
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
-from baselines.entropy_tree import Belief, Reading, Tree
+from baselines.entropy_tree import Belief, GainKeys, KeyRule, NodeCost, Reading, Tree
 
 __all__ = [
+    "NodeCost",
     "PlanResult",
     "RRTStarConfig",
     "choose_parent",
@@ -130,6 +132,18 @@ class RRTStarConfig:
     """Standard deviation [m] of the Gaussian offset of a particle-biased sample."""
     edge_check_spacing: float = 0.1
     """Spacing [m] of the clearance samples along an edge, capped at half a raster cell."""
+    node_cost: NodeCost | None = None
+    """What choose-parent and rewire minimise: None, this project's growth cost (minus the
+    information gained along the path, see the module docstring); a :class:`NodeCost`, the
+    authors' weighted sum of the node's entropy, distance to the nearest particle and path
+    length."""
+    path_rule: Literal["deepest", "least_cost"] = "deepest"
+    """Which node the path runs to: ``"deepest"``, the least accumulated entropy among the
+    deepest nodes; ``"least_cost"`` (the authors' code), the node of least key, root excluded."""
+    horizon_rule: Literal["depth_cap", "min_length"] = "depth_cap"
+    """What ``horizon`` means: ``"depth_cap"``, no node deeper than K; ``"min_length"`` (the
+    authors' "max path size"), no depth limit, and growth stops early once some node has gained
+    information and the path the rule would return has at least K edges."""
 
     def __post_init__(self) -> None:
         if isinstance(self.horizon, bool) or not isinstance(self.horizon, int | np.integer):
@@ -170,11 +184,34 @@ class RRTStarConfig:
                 f"RRTStarConfig.edge_check_spacing must be finite and > 0 [m], "
                 f"got {self.edge_check_spacing}"
             )
+        if self.node_cost is not None and not isinstance(self.node_cost, NodeCost):
+            raise ValueError(
+                f"RRTStarConfig.node_cost must be None or a NodeCost, got {self.node_cost!r}"
+            )
+        if self.path_rule not in ("deepest", "least_cost"):
+            raise ValueError(
+                f"RRTStarConfig.path_rule must be 'deepest' or 'least_cost', got {self.path_rule!r}"
+            )
+        if self.horizon_rule not in ("depth_cap", "min_length"):
+            raise ValueError(
+                "RRTStarConfig.horizon_rule must be 'depth_cap' or 'min_length', "
+                f"got {self.horizon_rule!r}"
+            )
 
     @property
     def radius_near(self) -> float:
         """The choose-parent and rewire radius [m]."""
         return 1.5 * self.step if self.near_radius is None else float(self.near_radius)
+
+    @property
+    def depth_limit(self) -> int:
+        """The deepest a node may be [edges]: K, or (``min_length``) the tree's capacity."""
+        return self.horizon if self.horizon_rule == "depth_cap" else self.n_iterations + 1
+
+    @property
+    def key_rule(self) -> KeyRule:
+        """The rule of the nodes' keys: :class:`GainKeys` or the :class:`NodeCost`."""
+        return GainKeys() if self.node_cost is None else self.node_cost
 
 
 class PlanResult(NamedTuple):
@@ -188,6 +225,7 @@ class PlanResult(NamedTuple):
     accumulated: FloatArray  # (n,) sum of costs over the path without the root [nats]
     depths: IntArray  # (n,) edges from the root
     n_rewires: int  # rewires performed while growing the tree
+    keys: FloatArray  # (n,) what growth minimised: the growth cost [nats] or the NodeCost
 
 
 # ---------------------------------------------------------------------------- RRT* steps
@@ -326,18 +364,21 @@ def choose_parent(
     radius: float,
     spacing: float,
     horizon: int,
-) -> tuple[int, float, float]:
-    """``(parent, s, b)``: among ``candidates`` (sorted) shallower than ``horizon`` with a free
-    edge to ``xy``, the one giving the new node the least growth cost (ties: lowest index), or
-    -1; and the new node's stats under it. Edges are checked best candidate first.
+    pull: float = 0.0,
+) -> tuple[int, float, float, float]:
+    """``(parent, s, b, key)``: among ``candidates`` (sorted) shallower than ``horizon`` with a
+    free edge to ``xy``, the one giving the new node the least key (``tree.rule``; ties: lowest
+    index), or -1; and the new node's stats and key under it. Edges are checked best candidate
+    first. ``pull`` [m]: the new node's distance to the nearest particle (if the rule uses it).
     """
     cand = candidates[tree.depths[candidates] < horizon]
     if not len(cand):
-        return -1, 0.0, 0.0
+        return -1, 0.0, 0.0, 0.0
     s, b = tree.stats_under(
         cand, reading.cols[None, :], reading.expm1_v[None, :], reading.exp_v_times_v[None, :]
     )
-    order = np.argsort(tree.keys[cand] + (s - b - tree.offset), kind="stable")
+    keys = tree.rule.child_keys(tree, cand, xy[None, :], np.full(len(cand), pull), s, b)
+    order = np.argsort(keys, kind="stable")
     best = int(order[0])
     if edge_certified(
         tree.nodes[cand[best]],
@@ -347,7 +388,7 @@ def choose_parent(
         radius,
         floorplan.cell_size,
     ):  # the usual case: no raster sample needed
-        return int(cand[best]), float(s[best]), float(b[best])
+        return int(cand[best]), float(s[best]), float(b[best]), float(keys[best])
     ends = np.broadcast_to(xy, (len(order), 2))
     free = edges_free(
         floorplan,
@@ -359,9 +400,9 @@ def choose_parent(
         np.full(len(order), clearance),
     )
     if not np.any(free):
-        return -1, 0.0, 0.0
+        return -1, 0.0, 0.0, 0.0
     j = int(order[np.argmax(free)])
-    return int(cand[j]), float(s[j]), float(b[j])
+    return int(cand[j]), float(s[j]), float(b[j]), float(keys[j])
 
 
 def rewire(
@@ -373,7 +414,7 @@ def rewire(
     spacing: float,
     horizon: int,
 ) -> int:
-    """Reparent each candidate under ``new`` if that lowers its growth cost, its edge is free,
+    """Reparent each candidate under ``new`` if that lowers its key, its edge is free,
     it is no ancestor of ``new`` and no node of its subtree ends deeper than ``horizon``; each
     moved subtree is recomputed whole. Returns the number of rewires.
     """
@@ -388,7 +429,9 @@ def rewire(
     s, b = tree.stats_under(
         np.full(len(cand), new), tree.buf_cols[slots], tree.buf_em1[slots], tree.buf_evv[slots]
     )
-    new_keys = tree.keys[new] + (s - b - tree.offset)
+    new_keys = tree.rule.child_keys(
+        tree, np.full(len(cand), new), tree.nodes[cand], tree.pull[cand], s, b
+    )
     better = new_keys < tree.keys[cand] - _REL_TOL * (1.0 + np.abs(tree.keys[cand]))
     if not np.any(better):
         return 0
@@ -451,7 +494,8 @@ def _select_leaf(
     start: FloatArray,
     mean_xy: FloatArray | None,
 ) -> int:
-    """The path rule: least accumulated cost at the greatest depth, then the tie-breaks."""
+    """The ``deepest`` path rule: least accumulated cost at the greatest depth, then the
+    tie-breaks."""
     leaves = np.flatnonzero(depths == depths.max())
     acc = accumulated[leaves]
     best = float(acc.min())
@@ -460,6 +504,59 @@ def _select_leaf(
         return int(ties[0])
     d = np.hypot(*(nodes[ties] - (start if mean_xy is None else mean_xy)).T)
     return int(ties[np.argmax(d) if mean_xy is None else np.argmin(d)])
+
+
+def least_cost_node(keys: FloatArray) -> int:
+    """The ``least_cost`` path rule (the authors' ``get_best_path``): the node of least key
+    (n,), the root excluded (its cost is infinite there); ties go to the lowest index; the root
+    only when it is alone."""
+    if len(keys) < 2:
+        return 0
+    return 1 + int(np.argmin(keys[1:]))
+
+
+def _path_sums(tree: Tree, costs: FloatArray) -> FloatArray:
+    """(n,) the sum of ``costs`` over each node's path, root excluded (level by level)."""
+    acc = np.zeros(tree.n)
+    for level in tree.subtree_levels(0)[1:]:
+        ks = np.asarray(level, dtype=np.int64)
+        acc[ks] = acc[tree.parents[ks]] + costs[ks]
+    return acc
+
+
+class _Particles(NamedTuple):
+    """The planner's view of the input particles (positive weight only)."""
+
+    positions: FloatArray  # (M, 2) [m]
+    probabilities: FloatArray  # (M,) summing to 1 (empty without mass)
+    b0: float  # −(Shannon entropy of the probabilities) [nats]
+    const: float  # eq. 2 term per node [nats], log(2πeσ²); 0 without mass
+    mean_xy: FloatArray | None  # weighted mean [m]; None without mass
+
+
+def _particles(pos: FloatArray, w: FloatArray, sigma: float) -> _Particles:
+    total = float(w.sum())
+    if not total > 0:
+        return _Particles(np.zeros((0, 2)), np.zeros(0), 0.0, 0.0, None)
+    positive = w > 0
+    p_all = w[positive] / total
+    pos_all = pos[positive]
+    b0 = float(np.dot(p_all, np.log(p_all)))
+    const = math.log(2.0 * math.pi * math.e * sigma**2)
+    return _Particles(pos_all, p_all, b0, const, p_all @ pos_all)
+
+
+def _done(tree: Tree, config: RRTStarConfig, informative: bool) -> bool:
+    """The ``min_length`` stop rule: some node has gained information and the path the rule
+    would return now has at least ``horizon`` edges."""
+    if not informative:
+        return False
+    n = tree.n
+    if config.path_rule == "least_cost":
+        leaf = least_cost_node(tree.keys[:n])
+    else:
+        leaf = int(np.argmax(tree.depths[:n]))
+    return bool(tree.depths[leaf] >= config.horizon)
 
 
 def plan(
@@ -473,34 +570,42 @@ def plan(
     config: RRTStarConfig,
     rng: np.random.Generator,
 ) -> PlanResult:
-    """Grow the entropy RRT* from ``start_xy`` and return the least-cost deepest path.
+    """Grow the entropy RRT* from ``start_xy`` and return the path the config's rules choose.
 
     See the module docstring for shapes, units and the cost and path rules. Zero particles or
     an all-zero weight vector give zero costs everywhere and an exploration path (the deepest
     node farthest from the start). Raises ValueError on malformed or non-finite input.
     """
     start, pos, w = _check_inputs(start_xy, particle_positions, particle_weights, sigma, radius)
-    horizon, step, r_near = config.horizon, config.step, config.radius_near
+    step, r_near, depth_limit = config.step, config.radius_near, config.depth_limit
     spacing = min(config.edge_check_spacing, 0.5 * floorplan.cell_size)
+    rule = config.key_rule
+    parts = _particles(pos, w, sigma)
+    reach = depth_limit * r_near + sensor.max_range  # no node is farther from the start
+    in_reach = np.hypot(*(parts.positions - start).T) < reach
+    with np.errstate(divide="ignore"):
+        log_p = np.log(parts.probabilities[in_reach])
+    belief = Belief(parts.positions[in_reach], log_p, sensor)
+    kd = (
+        cKDTree(parts.positions)
+        if rule.uses_particle_distance and parts.mean_xy is not None
+        else None
+    )
 
-    total = float(w.sum())
-    mean_xy: FloatArray | None = None
-    if total > 0:
-        positive = w > 0
-        p_all = w[positive] / total
-        pos_all = pos[positive]
-        b0 = float(np.dot(p_all, np.log(p_all)))  # −(Shannon entropy of the input weights)
-        const = math.log(2.0 * math.pi * math.e * sigma**2)  # eq. 2 term per node [nats]
-        mean_xy = p_all @ pos_all
-        reach = horizon * r_near + sensor.max_range  # no node is farther from the start
-        in_reach = np.hypot(*(pos_all - start).T) < reach
-        belief = Belief(pos_all[in_reach], np.log(p_all[in_reach]), sensor)
-    else:
-        p_all, pos_all, b0, const = np.zeros(0), np.zeros((0, 2)), 0.0, 0.0
-        belief = Belief(pos_all, p_all, sensor)
+    def pull(xy: FloatArray) -> float:  # distance to the nearest particle [m]
+        return 0.0 if kd is None else float(kd.query(xy)[0])
 
-    tree = Tree(config.n_iterations + 1, start, point_clearance(floorplan, start), belief, b0)
+    tree = Tree(
+        config.n_iterations + 1,
+        start,
+        point_clearance(floorplan, start),
+        belief,
+        parts.b0,
+        rule,
+        pull(start),
+    )
     n_rewires = 0
+    informative = False  # some node's entropy differs from the root's (authors: by 1e-6)
     samples = np.zeros((0, 2))
     for it in range(config.n_iterations):
         j = it % _SAMPLE_BLOCK
@@ -509,13 +614,13 @@ def plan(
                 floorplan,
                 _SAMPLE_BLOCK,
                 rng,
-                pos_all,
-                p_all,
+                parts.positions,
+                parts.probabilities,
                 config.particle_bias,
                 config.particle_jitter,
             )
         n = tree.n
-        i_near = nearest(tree.nodes[:n], samples[j], tree.depths[:n] < horizon)
+        i_near = nearest(tree.nodes[:n], samples[j], tree.depths[:n] < depth_limit)
         if i_near < 0:
             break  # cannot happen while the root (depth 0 < horizon) is in the tree
         x_new = steer(tree.nodes[i_near], samples[j], step)
@@ -528,19 +633,39 @@ def plan(
         if not np.any(near_ids == i_near):  # the steered point may fall at r_near by round-off
             near_ids = np.union1d(near_ids, [i_near])
         reading = belief.reading_at(x_new)
-        parent, s, b = choose_parent(
-            tree, near_ids, x_new, clearance, reading, floorplan, radius, spacing, horizon
+        d_new = pull(x_new)
+        parent, s, b, key = choose_parent(
+            tree,
+            near_ids,
+            x_new,
+            clearance,
+            reading,
+            floorplan,
+            radius,
+            spacing,
+            depth_limit,
+            d_new,
         )
         if parent < 0:
             continue
-        new = tree.add(x_new, clearance, parent, reading, s, b)
-        n_rewires += rewire(tree, new, near_ids, floorplan, radius, spacing, horizon)
+        new = tree.add(x_new, clearance, parent, reading, s, b, key, d_new)
+        n_rewires += rewire(tree, new, near_ids, floorplan, radius, spacing, depth_limit)
+        if config.horizon_rule == "min_length":
+            informative = informative or abs(s - b - tree.offset) >= 1e-6
+            if _done(tree, config, informative):
+                break
 
     n = tree.n
     nodes, depths = tree.nodes[:n].copy(), tree.depths[:n].copy()
-    costs = tree.s[:n] - tree.b[:n] + const
-    acc = tree.keys[:n] + depths * (const + tree.offset)  # Σ costs over the path, root excluded
-    leaf = _select_leaf(nodes, depths, acc, start, mean_xy)
+    costs = tree.s[:n] - tree.b[:n] + parts.const
+    if config.node_cost is None:  # keys are growth costs: Σ costs over the path, root excluded
+        acc = tree.keys[:n] + depths * (parts.const + tree.offset)
+    else:
+        acc = _path_sums(tree, costs)
+    if config.path_rule == "least_cost":
+        leaf = least_cost_node(tree.keys[:n])
+    else:
+        leaf = _select_leaf(nodes, depths, acc, start, parts.mean_xy)
     path_indices = np.asarray(tree.ancestors(leaf)[::-1], dtype=np.int64)
     return PlanResult(
         path=nodes[path_indices],
@@ -551,6 +676,7 @@ def plan(
         accumulated=acc,
         depths=depths,
         n_rewires=n_rewires,
+        keys=tree.keys[:n].copy(),
     )
 
 

@@ -1,6 +1,6 @@
 """Tests of baselines.rrt_star: the entropy-based fixed-depth RRT* of paper III-B.
 
-The map is two_rooms (40 x 8 m large room, a 2 x 2 m small room behind a robot-only barrier at
+The map is two_rooms_end (40 x 8 m large room centred on the origin, a 2 x 2 m closed small room at
 its right end), non-square, so a swapped x/y fails the directional tests.
 """
 
@@ -33,19 +33,19 @@ from baselines.rrt_star import (
 )
 
 FloatArray = npt.NDArray[np.float64]
-RADIUS = 0.3  # [m], two_rooms robots
+RADIUS = 0.3  # [m], two_rooms_end robots
 SIGMA = 0.15  # [m]
 FINE = 0.005  # [m] spacing of the brute-force clearance checks (a tenth of a raster cell)
 
 
 @pytest.fixture(scope="module")
 def floorplan() -> FloorPlan:
-    return FloorPlan(acp_env.load_scenario("two_rooms").map)
+    return FloorPlan(acp_env.load_scenario("two_rooms_end").map)
 
 
 @pytest.fixture(scope="module")
 def sensor(floorplan: FloorPlan) -> RFIDSensor:
-    return RFIDSensor(acp_env.load_scenario("two_rooms").sensor, floorplan)
+    return RFIDSensor(acp_env.load_scenario("two_rooms_end").sensor, floorplan)
 
 
 def uniform_large_room(rng: np.random.Generator, n: int) -> FloatArray:
