@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pydantic
 import pytest
 
@@ -61,6 +62,49 @@ def test_shipped_scenarios_carry_the_paper_numbers() -> None:
     )
     assert corridor.coordination.p_ini == (3.85, -14.1)
     assert corridor.coordination.p_end == (3.85, -13.9)
+
+
+def test_two_rooms_is_the_authors_map() -> None:
+    """prueba.bmp at commit 610bc33 (0.05 m/pixel, origin (-20.475, -11.5)) and the robot poses
+    of maiss_4robots.world; the numbers of issue 10 (rounded there to 0.01 m)."""
+    for name in ("two_rooms", "two_rooms_slow"):
+        cfg = load_scenario(name)
+        large, small = cfg.map.rooms
+        assert (large.name, large.accessible, small.name, small.accessible) == (
+            "large",
+            True,
+            "small",
+            False,
+        )
+        assert (large.x, large.y) == ((-20.075, 19.725), (-4.6, 3.0))  # pixel edges
+        assert (small.x, small.y) == ((-2.425, -0.375), (3.3, 5.25))
+        assert (large.x[1] - large.x[0], large.y[1] - large.y[0]) == pytest.approx((39.8, 7.6))
+        assert (small.x[1] - small.x[0], small.y[1] - small.y[0]) == pytest.approx((2.05, 1.95))
+        assert small.y[0] - large.y[1] == pytest.approx(cfg.map.wall_thickness) == 0.3
+        assert large.x[0] < small.x[0] < small.x[1] < large.x[1]  # above the large room
+        assert cfg.map.doors == []  # closed on every side
+        assert cfg.robots.starts[:4] == [(12.0, -2.0), (-14.0, -4.0), (-0.5, 0.0), (-2.5, -2.0)]
+        assert len(cfg.robots.starts) == 8
+        assert cfg.target.start_rooms == ["small"] and cfg.sensor.occlusion
+    plan = acp_env.parallel_env("two_rooms").unwrapped.floorplan
+    points = np.array([[-1.4, 3.15], [-1.4, 4.3], [-1.4, 2.9], [19.7, -4.55], [19.8, 0.0]])
+    assert plan.is_valid(points).tolist() == [False, True, True, True, False]
+    assert plan.is_accessible(points).tolist() == [False, False, True, True, False]
+
+
+def test_two_rooms_end_keeps_the_first_layout() -> None:
+    """The layout two_rooms had before issue 10: the small room past the right end."""
+    cfg = load_scenario("two_rooms_end")
+    large, small = cfg.map.rooms
+    assert (large.x, large.y, small.x, small.y) == (
+        (-20.0, 20.0),
+        (-4.0, 4.0),
+        (20.3, 22.3),
+        (-1.0, 1.0),
+    )
+    assert cfg.robots.starts[:4] == [(-18.0, -3.0), (-18.0, -1.0), (-18.0, 1.0), (-18.0, 3.0)]
+    assert (cfg.filter.n_particles, cfg.filter.sigma, cfg.robots.max_speed) == (1000, 0.15, 2.0)
+    assert cfg.map.doors == [] and cfg.sensor.occlusion
 
 
 def test_configs_are_frozen() -> None:
@@ -139,10 +183,10 @@ BAD_OVERRIDES: list[tuple[str, dict[str, Any], list[str]]] = [
     ("no robots", {"robots.count": 0}, ["robots.count", "greater than or equal to 1"]),
     ("more robots than starts", {"robots.count": 9}, ["robots.starts has 8", "robots.count is 9"]),
     ("start in a wall", {"robots.starts.0": [-20.1, 0.0]}, ["robots.starts[0]", "accessible room"]),
-    ("start in the inaccessible room", {"robots.starts.0": [21.3, 0.0]}, ["robots.starts[0]"]),
+    ("start in the inaccessible room", {"robots.starts.0": [-1.4, 4.3]}, ["robots.starts[0]"]),
     ("start outside the map", {"robots.starts.0": [0.0, 50.0]}, ["robots.starts[0]", "large"]),
     ("start within a radius of a wall", {"robots.starts.0": [-19.8, 0.0]}, ["robots.starts[0]"]),
-    ("starts overlap", {"robots.starts.1": [-18.0, -2.7]}, ["robots.starts[1] overlaps"]),
+    ("starts overlap", {"robots.starts.1": [12.0, -2.3]}, ["robots.starts[1] overlaps"]),
     ("NaN start", {"robots.starts.0": [math.nan, 0.0]}, ["robots.starts[0]", "finite"]),
     ("p_ini == p_end", {"coordination.p_end": [-25.0, 0.0]}, ["coordination", "p_ini and p_end"]),
     ("fn + fp >= 1", {"sensor.fn": 0.6, "sensor.fp": 0.4}, ["sensor", "fn + fp must be < 1"]),

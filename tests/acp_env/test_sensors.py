@@ -111,3 +111,55 @@ def test_wall_occlusion_leaves_only_false_positives(small_floorplan: FloorPlan) 
 def test_occlusion_needs_the_floorplan() -> None:
     with pytest.raises(ValueError, match="floorplan"):
         sensor(occlusion=True)
+
+
+# ---------------------------------------------------------------------------- presets
+
+# The authors' detection image (config/sensormodel.png, 65 x 65 grey levels, commit 610bc33 of
+# jmisrbackup/monarch_active_perception), mean over the pixels whose centre lies within half a
+# pixel of each distance when read at the filter's 0.06 m per pixel: the preset's targets.
+AUTHORS_IMAGE = {0.5: 0.974, 1.2: 0.549, 2.0: 0.025}
+# The same image at the paper's scale (Fig. 4: 2 x 2 m): 0.5 m is 16 pixels from the centre,
+# grey level 0.76 along the axes; 1.2 m and 2.0 m lie outside the inscribed disc (1 m): 0.
+PAPER_IMAGE = {0.5: 0.76, 1.2: 0.0, 2.0: 0.0}
+
+
+@pytest.mark.parametrize(
+    ("preset", "image"), [("authors_code", AUTHORS_IMAGE), ("paper", PAPER_IMAGE)]
+)
+def test_preset_detection_probabilities(preset: str, image: dict[float, float]) -> None:
+    s = RFIDSensor(SensorConfig(preset=preset))  # type: ignore[arg-type]
+    got = s.detection_probability(np.zeros(2), np.array([[d, 0.0] for d in image]))
+    np.testing.assert_allclose(got, list(image.values()), atol=0.01)
+
+
+def test_the_preset_sets_the_shape_and_explicit_fields_replace_it() -> None:
+    authors = SensorConfig(preset="authors_code", fn=0.05)
+    assert (authors.r50, authors.spread, authors.max_range) == (1.248, 0.386, 2.758)
+    assert authors.fn == 0.05
+    assert SensorConfig() == SensorConfig(preset="paper")
+    assert (SensorConfig().r50, SensorConfig().max_range) == (0.64, 1.2)
+    mixed = SensorConfig(preset="authors_code", max_range=2.0)
+    assert (mixed.r50, mixed.max_range) == (1.248, 2.0)
+
+
+def test_a_preset_survives_a_dump_and_can_be_changed_on_a_loaded_scenario() -> None:
+    import acp_env
+
+    cfg = acp_env.load_scenario("two_rooms")
+    assert cfg.sensor.preset == "paper"
+    assert acp_env.load_scenario(cfg.model_dump(mode="json")) == cfg
+    changed = acp_env.load_scenario(cfg, {"sensor.preset": "authors_code"})
+    assert (changed.sensor.r50, changed.sensor.max_range) == (1.248, 2.758)
+    assert changed.sensor.occlusion is True  # the other fields stay
+    kept = acp_env.load_scenario("two_rooms", {"sensor.r50": 0.7})
+    assert acp_env.load_scenario(kept.model_dump(mode="json")).sensor.r50 == 0.7
+
+
+def test_an_unknown_preset_names_the_field_and_the_choices() -> None:
+    import acp_env
+
+    with pytest.raises(
+        acp_env.ScenarioError, match=r"sensor.preset: Input should be 'paper' or 'authors_code'"
+    ):
+        acp_env.load_scenario("two_rooms", {"sensor.preset": "authors"})
