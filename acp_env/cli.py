@@ -89,10 +89,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     method = args.method or ("pf_dwaa" if "pf_dwaa" in available_policies() else "random")
     options = _method_options(args.option)
-    if method == "pf_dwaa":
-        # the paper's allocation spends most robots on particles they cannot reach once the
-        # belief gathers in the closed room (REPRODUCTION.md); the demo shows the fixed planner
-        options.setdefault("reachable_only", True)
     out = None if args.no_gif else Path(args.out)
     shown = ", ".join(f"{k}={v}" for k, v in options.items())
     print(

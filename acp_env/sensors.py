@@ -60,7 +60,16 @@ class RFIDSensor:
         return fp.inner_free(starts, ends, ok, spacing=0.1, same_rect=same)
 
     def _visible(self, robot_xy: FloatArray, points: FloatArray) -> NDArray[np.bool_]:
-        return self.line_of_sight(np.broadcast_to(robot_xy, points.shape), points)
+        """:meth:`line_of_sight` from one reader at ``robot_xy`` (2,) to ``points`` (n, 2): the
+        same answer, with the reader's free rectangle looked up once."""
+        assert self.floorplan is not None
+        fp = self.floorplan
+        a = int(fp.free_rect_index(np.reshape(robot_xy, (1, 2)))[0])
+        b = fp.free_rect_index(points)
+        if a < 0:
+            return np.zeros(len(b), dtype=bool)
+        starts = np.broadcast_to(np.reshape(robot_xy, (1, 2)), (len(b), 2))
+        return fp.inner_free(starts, points, b >= 0, spacing=0.1, same_rect=b == a)
 
     def detection_probability(self, robot_xy: FloatArray, points: FloatArray) -> FloatArray:
         """P(z=True | target at each point) for a reader at ``robot_xy`` (2,); points (N, 2) [m].

@@ -119,7 +119,7 @@ PLANNER_PROFILES: dict[str, PlannerProfile] = {
 }
 """The planner profiles by name (see the module docstring)."""
 
-DEFAULT_PROFILE = "acp"
+DEFAULT_PROFILE = "authors"
 
 
 def _profile(name: str) -> PlannerProfile:

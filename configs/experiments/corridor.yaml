@@ -4,14 +4,16 @@
 # at the end (240 s), every robot is within 3 m of a different closed room's door; its mean per
 # method is the fraction of seeds where that happens, with DWAA (pf_dwaa) and without (pf_nodwaa).
 # clear_time_s says when the corridor was cleared.
+# The planner profile is "acp", the one REPRODUCTION.md's corridor figures were measured with
+# (before the "authors" profile existed and became the default).
 #   acp eval configs/experiments/corridor.yaml --out runs/corridor
 name: corridor
 description: "Paper V-C: corridor, 2 robots; fraction of seeds where each robot guards a different door"
 scenarios:
   - name: corridor
 methods:
-  - {name: pf_dwaa, horizon: 20}
-  - {name: pf_nodwaa, horizon: 20}
+  - {name: pf_dwaa, horizon: 20, profile: acp}
+  - {name: pf_nodwaa, horizon: 20, profile: acp}
 seeds: 50
 guard_radius_m: 3.0
 traces: true

@@ -163,3 +163,16 @@ def test_an_unknown_preset_names_the_field_and_the_choices() -> None:
         acp_env.ScenarioError, match=r"sensor.preset: Input should be 'paper' or 'authors_code'"
     ):
         acp_env.load_scenario("two_rooms", {"sensor.preset": "authors"})
+
+
+def test_visible_from_one_reader_is_line_of_sight() -> None:
+    import acp_env
+
+    floorplan = acp_env.parallel_env("two_rooms").unwrapped.floorplan
+    s = sensor(occlusion=True, floorplan=floorplan)
+    rng = np.random.default_rng(0)
+    points = rng.uniform([-21.0, -5.0], [21.0, 6.0], (2000, 2))
+    for robot in ([-1.4, 2.5], [-1.4, 4.3], [0.0, 0.0], [-1.4, 3.15], [19.6, -4.5]):
+        xy = np.array(robot)
+        expected = s.line_of_sight(np.broadcast_to(xy, points.shape), points)
+        assert np.array_equal(s._visible(xy, points), expected)

@@ -1,5 +1,8 @@
 """The PPO model shipped in ``models/ppo_two_rooms`` (the README's learned result) still loads
-and acts in the env as it is now, and the ``learned_two_rooms`` experiment evaluates it."""
+and acts in the env as it is now, and the ``learned_two_rooms`` experiment evaluates it.
+
+The model was trained on the first two_rooms layout, now the scenario ``two_rooms_end`` (its
+``policy.json`` still says ``two_rooms``, the name at training time): it acts there."""
 
 from __future__ import annotations
 
@@ -27,8 +30,8 @@ def test_the_shipped_model_is_small_and_described() -> None:
     assert info["train_config"] == "ppo_two_rooms" and info["normalizer"] is None
 
 
-def test_the_shipped_model_acts_in_two_rooms() -> None:
-    env = acp_env.parallel_env("two_rooms", **{"episode.max_time": 10.0})
+def test_the_shipped_model_acts_in_two_rooms_end() -> None:
+    env = acp_env.parallel_env("two_rooms_end", **{"episode.max_time": 10.0})
     policy = make_policy("sb3", env, model=str(SHIPPED))
     obs, infos = env.reset(seed=2_000_000)
     policy.reset(seed=2_000_000)
@@ -42,5 +45,6 @@ def test_the_shipped_model_acts_in_two_rooms() -> None:
 
 def test_learned_two_rooms_evaluates_the_shipped_model() -> None:
     config = load_experiment("learned_two_rooms").config
+    assert [s.name for s in config.scenarios] == ["two_rooms_end"]  # the layout it learned on
     models = {m.key: m.options.get("model") for m in config.methods if m.name == "sb3"}
     assert models and all((REPO / str(path)).resolve() == SHIPPED for path in models.values())
