@@ -240,9 +240,10 @@ def test_unknown_policy_lists_the_registered_ones() -> None:
 
 @pytest.mark.parametrize("horizon", [2, 4])
 def test_planned_paths_respect_the_horizon(horizon: int) -> None:
-    """RRT* paths have at most K waypoints; only the documented reach fallback route is longer."""
+    """With the "acp" profile (K caps the depth) RRT* paths have at most K waypoints; only the
+    documented reach fallback route is longer."""
     env = _env(**{"episode.max_time": 20.0})
-    policy = baselines.make_policy("pf_dwaa", env, horizon=horizon, n_iterations=40)
+    policy = baselines.make_policy("pf_dwaa", env, profile="acp", horizon=horizon, n_iterations=40)
     assert isinstance(policy, EntropyPlannerPolicy)
     used_fallback = []
     route_to_mass = policy._route_to_mass
@@ -269,13 +270,17 @@ def test_planned_paths_respect_the_horizon(horizon: int) -> None:
 
 
 def _far_cluster_env(**kw: Any) -> tuple[Any, EntropyPlannerPolicy]:
-    """two_rooms with all particles in a 1 m disc at x = 10, far beyond a K = 3 tree's reach."""
-    env = _env()
+    """two_rooms_end (robots at the left end) with all particles in a 1 m disc at x = 10, far
+    beyond a K = 3 tree's reach ("acp" profile: the depth cap and the reach fallback are its
+    rules)."""
+    env = _env("two_rooms_end")
     observations, infos = env.reset(seed=0)
     rng = np.random.default_rng(0)
     cluster = np.array([10.0, 0.0]) + rng.uniform(-0.5, 0.5, (300, 2))
     env.unwrapped.belief.set_particles(cluster)
-    policy = baselines.make_policy("pf_nodwaa", env, seed=0, horizon=3, n_iterations=60, **kw)
+    policy = baselines.make_policy(
+        "pf_nodwaa", env, seed=0, profile="acp", horizon=3, n_iterations=60, **kw
+    )
     assert isinstance(policy, EntropyPlannerPolicy)
     policy.reset(seed=0)
     policy.act(observations, infos)
@@ -566,8 +571,8 @@ def test_lawnmower_lanes_reach_both_walls() -> None:
 def test_dwaa_spreads_the_team_more_than_no_allocation() -> None:
     """PF-DWAA keeps the robots apart (paper V-A); PF-noDWAA sends them after the same particles.
 
-    two_rooms, 4 robots, 1000 particles, the planners' defaults (K = 20, 100 iterations,
-    replanning every 5 s), 30 s. Measured (mean pairwise robot distance over the episode [m];
+    two_rooms_end (the first layout), 4 robots, 1000 particles, the "acp" profile (K = 20, 100
+    iterations, replanning every 5 s), 30 s. Measured (mean pairwise robot distance over the episode [m];
     robot-robot collision events): seeds 0 / 1: DWAA 10.70 / 11.50 m, 2 / 7 collisions; noDWAA
     5.20 / 3.29 m, 16 / 37 collisions. Seeds 0-7: DWAA 9.4-11.5 m, 0-7 collisions; noDWAA
     3.3-5.2 m, 8-37 collisions.
@@ -576,8 +581,8 @@ def test_dwaa_spreads_the_team_more_than_no_allocation() -> None:
     collisions: dict[str, int] = {"pf_dwaa": 0, "pf_nodwaa": 0}
     for seed in (0, 1):
         for name, kw in (("pf_dwaa", {"variant": "consistent"}), ("pf_nodwaa", {})):
-            env = acp_env.parallel_env("two_rooms", **{"episode.max_time": 30.0})
-            policy = baselines.make_policy(name, env, **kw)
+            env = acp_env.parallel_env("two_rooms_end", **{"episode.max_time": 30.0})
+            policy = baselines.make_policy(name, env, profile="acp", **kw)
             trace: list[float] = []
 
             def record(e: Any, _: Any, trace: list[float] = trace) -> None:
@@ -593,7 +598,7 @@ def test_dwaa_spreads_the_team_more_than_no_allocation() -> None:
 
 @pytest.mark.parametrize("variant", ["paper", "consistent"])
 def test_reachable_only_allocates_the_particles_robots_can_reach(variant: str) -> None:
-    env = _env()
+    env = _env("two_rooms_end")  # the small room at x = 20.3..22.3
     policy = baselines.make_policy(
         "pf_dwaa", env, seed=0, **_options("pf_dwaa", variant=variant, reachable_only=True)
     )
@@ -618,7 +623,7 @@ def test_reachable_only_allocates_the_particles_robots_can_reach(variant: str) -
 
 
 def test_reachable_only_falls_back_to_every_particle_when_none_is_reachable() -> None:
-    env = _env()
+    env = _env("two_rooms_end")  # the small room at x = 20.3..22.3
     policy = baselines.make_policy("pf_nodwaa", env, seed=0, reachable_only=True)
     env.reset(seed=0)
     policy.reset(seed=0)
