@@ -9,9 +9,13 @@ minimises the predicted entropy accumulated along it. Shapes and units:
 - ``particle_positions``: (N, 2) float64 [m] and ``particle_weights``: (N,) float64 >= 0, the
   robot's (allocated) particle subset; the weights need not sum to 1 (they are normalised);
 - ``sigma`` [m]: the target's standard deviation of eq. 2; ``radius`` [m]: the robot radius;
-- :class:`PlanResult`: ``path`` (k+1, 2) [m] from ``start_xy`` (k <= ``horizon``), and the tree:
-  ``nodes`` (n, 2) [m], ``parents`` (n,) int64 (-1 for the root, node 0), ``costs`` (n,) [nats],
-  ``accumulated`` (n,) [nats], ``depths`` (n,) int64 (edges from the root).
+- :class:`PlanResult`: ``path`` (k+1, 2) [m] from ``start_xy`` (k <= ``horizon`` under the
+  depth cap), and the tree: ``nodes`` (n, 2) [m], ``parents`` (n,) int64 (-1 for the root, node
+  0), ``costs`` (n,) [nats], ``accumulated`` (n,) [nats], ``depths`` (n,) int64 (edges from the
+  root), ``keys`` (n,) (what growth minimised, see "The authors' rules").
+
+The rules below are this project's (:class:`RRTStarConfig` defaults); "The authors' rules" says
+what ``node_cost``, ``path_rule="least_cost"`` and ``horizon_rule="min_length"`` change.
 
 Cost rule. The particles do not move while planning (paper III-B) and every planned pose yields
 a NEGATIVE reading. The cost of node k is eq. 2 (:func:`acp_env.belief.entropy_upper_bound`) of
@@ -52,6 +56,23 @@ its descendants: their costs can go either way, and are recomputed.
 Deviation from the authors' code: a rewire recomputes the weights, costs, accumulated costs and
 depths of the whole subtree it moves (level by level, vectorised); the authors' code left the
 descendants' costs as they were.
+
+The authors' rules (``motion_planner_coop.py``, commit 610bc33 of
+jmisrbackup/monarch_active_perception; the "authors" profile of :mod:`baselines.policies`). The key
+of node k is the :class:`NodeCost` ``C_k = 10·H_k + 0.2·d_k + 0.05·L_k`` (H_k the entropy of the
+weights after the negative readings along its path, d_k [m] its distance to the nearest particle,
+L_k [m] its path length): its own, not accumulated. Choose-parent and rewire minimise it; the path
+runs to the node of least C, the root excluded (``path_rule="least_cost"``); ``horizon`` is no
+depth cap but a minimum length (``horizon_rule="min_length"``): growth stops as soon as some node's
+entropy differs from the root's by 1e-6 and the least-cost node is at least ``horizon`` edges
+deep, else after ``n_iterations``. A node with no particle in range reads nothing and so keeps
+its parent's weights (the authors copy them explicitly). Where their code is inconsistent this
+implementation follows the rule it states: the authors evaluate a candidate parent's distance
+term at the candidate rather than at the new node, keep the weights computed under the nearest
+node whichever parent wins, and do not update a rewired node's descendants; here every key is
+that of the node's own path, recomputed for moved subtrees. Their near radius,
+``min(γ·sqrt(log n / n), η)``, is η = 0.5 m on this map for every tree size they reach; it is
+``near_radius`` = 0.5 m here.
 
 Representation. Per node, only log-weight increments are stored, never particle positions: a row
 of the cumulative negative-reading log-likelihood over the particles the tree can touch (positive
