@@ -10,7 +10,11 @@ import pytest
 import acp_env
 from acp_env.env import ACPParallelEnv
 
-DT = 0.2  # [s], two_rooms' env step
+# The first two_rooms layout (40 x 8 m room centred on the origin, robots at x = -18): the
+# positions, raster sizes and cells below are its; two_rooms itself is the authors' map since
+# issue 10 (tests/acp_env/test_scenario_config.py checks its geometry).
+SCENARIO = "two_rooms_end"
+DT = 0.2  # [s], two_rooms_end's env step
 # a reader that detects a tag within ~0.8 m with probability 1.0 (in float64) and never past 1.5 m
 CERTAIN_SENSOR = {"sensor.r50": 1.0, "sensor.spread": 0.05, "sensor.max_range": 1.5}
 INFO_KEYS = {
@@ -53,7 +57,7 @@ def clear_the_accessible_region(env: ACPParallelEnv) -> None:
 
 
 def test_spaces_observations_and_state() -> None:
-    env = acp_env.parallel_env("two_rooms")
+    env = acp_env.parallel_env(SCENARIO)
     assert env.metadata["name"] == "acp_search_v0"
     assert env.possible_agents == ["robot_0", "robot_1", "robot_2", "robot_3"]
     obs, infos = env.reset(seed=0)
@@ -81,7 +85,7 @@ def test_spaces_observations_and_state() -> None:
 
 
 def test_observation_channels_and_state_vector() -> None:
-    env = acp_env.parallel_env("two_rooms")
+    env = acp_env.parallel_env(SCENARIO)
     obs, _ = env.reset(seed=0)
     starts = np.array([[-18.0, -3.0], [-18.0, -1.0], [-18.0, 1.0], [-18.0, 3.0]])
     np.testing.assert_array_equal(env.robot_positions, starts)
@@ -120,7 +124,7 @@ def test_observation_channels_and_state_vector() -> None:
 
 
 def test_state_vector_tracks_motion_reading_and_time() -> None:
-    env = acp_env.parallel_env("two_rooms", **{"episode.max_time": 10.0})
+    env = acp_env.parallel_env(SCENARIO, **{"episode.max_time": 10.0})
     env.reset(seed=0)
     for k in range(1, 6):
         obs, _, _, _, infos = env.step({a: np.array([0.5, 0.0]) for a in env.agents})
@@ -161,7 +165,7 @@ def _bad(env: ACPParallelEnv, **changes: Any) -> dict[str, Any]:
 def test_bad_actions_raise_a_value_error_naming_the_agent(
     changes: dict[str, Any], pattern: str
 ) -> None:
-    env = acp_env.parallel_env("two_rooms")
+    env = acp_env.parallel_env(SCENARIO)
     env.reset(seed=0)
     with pytest.raises(ValueError, match=pattern):
         env.step(_bad(env, **changes))
@@ -171,7 +175,7 @@ def test_bad_actions_raise_a_value_error_naming_the_agent(
 
 
 def test_actions_must_be_a_mapping() -> None:
-    env = acp_env.parallel_env("two_rooms")
+    env = acp_env.parallel_env(SCENARIO)
     env.reset(seed=0)
     with pytest.raises(ValueError, match="dict agent -> action"):
         env.step([np.zeros(2)] * 4)  # type: ignore[arg-type]
@@ -184,7 +188,7 @@ def test_actions_must_be_a_mapping() -> None:
 def test_out_of_range_actions_are_clipped(
     big: tuple[float, float], unit: tuple[float, float]
 ) -> None:
-    envs = [acp_env.parallel_env("two_rooms", **{"robots.starts.0": [0.0, 0.0]}) for _ in range(2)]
+    envs = [acp_env.parallel_env(SCENARIO, **{"robots.starts.0": [0.0, 0.0]}) for _ in range(2)]
     for env in envs:
         env.reset(seed=3)
     for _ in range(5):
@@ -202,7 +206,7 @@ def test_out_of_range_actions_are_clipped(
 
 
 def test_clear_mode_terminates_when_the_accessible_region_is_clear() -> None:
-    env = acp_env.parallel_env("two_rooms")
+    env = acp_env.parallel_env(SCENARIO)
     env.reset(seed=0)
     _, _, terminations, truncations, infos = env.step(zeros(env))
     assert not any(terminations.values()) and "episode" not in infos["robot_0"]
@@ -223,7 +227,7 @@ def test_clear_mode_terminates_when_the_accessible_region_is_clear() -> None:
 
 
 def test_find_mode_terminates_at_the_first_true_detection() -> None:
-    env = acp_env.parallel_env("two_rooms", **{"episode.mode": "find", **CERTAIN_SENSOR})
+    env = acp_env.parallel_env(SCENARIO, **{"episode.mode": "find", **CERTAIN_SENSOR})
     env.reset(seed=0)
     place_target_at_robot(env, 0)
     _, _, terminations, truncations, infos = env.step(zeros(env))
@@ -238,7 +242,7 @@ def test_find_mode_terminates_at_the_first_true_detection() -> None:
 
 def test_track_mode_never_terminates_and_measures_tracking() -> None:
     env = acp_env.parallel_env(
-        "two_rooms", **{"episode.mode": "track", "episode.max_time": 2.0, **CERTAIN_SENSOR}
+        SCENARIO, **{"episode.mode": "track", "episode.max_time": 2.0, **CERTAIN_SENSOR}
     )
     env.reset(seed=0)
     place_target_at_robot(env, 0)
@@ -255,7 +259,7 @@ def test_track_mode_never_terminates_and_measures_tracking() -> None:
 
 
 def test_truncation_at_max_time_with_all_metrics() -> None:
-    env = acp_env.parallel_env("two_rooms", **{"episode.max_time": 1.0})
+    env = acp_env.parallel_env(SCENARIO, **{"episode.max_time": 1.0})
     env.reset(seed=0)
     for k in range(1, 6):
         _, rewards, terminations, truncations, infos = env.step(zeros(env))
@@ -275,7 +279,7 @@ def test_truncation_at_max_time_with_all_metrics() -> None:
 
 
 def test_infos_after_reset() -> None:
-    env = acp_env.parallel_env("two_rooms")
+    env = acp_env.parallel_env(SCENARIO)
     _, infos = env.reset(seed=0)
     for info in infos.values():
         assert set(info) == INFO_KEYS
@@ -285,7 +289,7 @@ def test_infos_after_reset() -> None:
 
 
 def test_belief_collapse_is_recovered_and_reported() -> None:
-    env = acp_env.parallel_env("two_rooms", **{"episode.mode": "track", **CERTAIN_SENSOR})
+    env = acp_env.parallel_env(SCENARIO, **{"episode.mode": "track", **CERTAIN_SENSOR})
     env.reset(seed=0)
     clear_the_accessible_region(env)
     place_target_at_robot(env, 0)  # a positive reading (fp = 0) where no particle is
@@ -306,7 +310,7 @@ def test_belief_collapse_is_recovered_and_reported() -> None:
 
 def test_rewards_are_shared_and_the_time_term_is_time_times_dt() -> None:
     env = acp_env.parallel_env(
-        "two_rooms",
+        SCENARIO,
         **{
             "reward.entropy": 0.0,
             "reward.accessible_mass": 0.0,
@@ -334,7 +338,7 @@ def test_reward_is_the_documented_sum_of_terms() -> None:
         "time": 0.25,
     }
     env = acp_env.parallel_env(
-        "two_rooms",
+        SCENARIO,
         **{
             "episode.mode": "track",
             **CERTAIN_SENSOR,
@@ -378,12 +382,12 @@ def test_reward_is_the_documented_sum_of_terms() -> None:
 
 def test_bad_render_mode() -> None:
     with pytest.raises(ValueError, match="render_mode"):
-        acp_env.parallel_env("two_rooms", render_mode="video")
+        acp_env.parallel_env(SCENARIO, render_mode="video")
 
 
 def test_unwrapped_and_public_attributes() -> None:
-    env = acp_env.parallel_env("two_rooms")
-    aec = acp_env.env("two_rooms")
+    env = acp_env.parallel_env(SCENARIO)
+    aec = acp_env.env(SCENARIO)
     assert env.unwrapped is env
     assert isinstance(aec.unwrapped, ACPParallelEnv)
     env.reset(seed=0)

@@ -124,8 +124,10 @@ def test_robot_robot_contacts_count_for_both_robots(small_floorplan: FloorPlan) 
 
 
 def test_env_reports_contacts_per_robot_and_counts_events_once() -> None:
+    # two_rooms_end: nothing above the robots but the large room's own wall (on two_rooms robot 0
+    # would hit the wall it shares with the small room, two wall shapes, two events)
     env = acp_env.parallel_env(
-        "two_rooms", **{"robots.count": 2, "robots.starts": [[-1.0, 0.0], [1.0, 0.0]]}
+        "two_rooms_end", **{"robots.count": 2, "robots.starts": [[-1.0, 0.0], [1.0, 0.0]]}
     )
     env.reset(seed=0)
     per_robot = {a: 0 for a in env.agents}
