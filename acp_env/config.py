@@ -34,6 +34,7 @@ from pydantic import (
 )
 
 __all__ = [
+    "SENSOR_PRESETS",
     "CoordinationConfig",
     "DoorConfig",
     "EpisodeConfig",
@@ -42,7 +43,6 @@ __all__ = [
     "ObservationConfig",
     "RewardConfig",
     "RobotsConfig",
-    "SENSOR_PRESETS",
     "RoomConfig",
     "ScenarioConfig",
     "ScenarioError",
