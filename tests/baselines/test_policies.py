@@ -573,9 +573,9 @@ def test_dwaa_spreads_the_team_more_than_no_allocation() -> None:
 
     two_rooms_end (the first layout), 4 robots, 1000 particles, the "acp" profile (K = 20, 100
     iterations, replanning every 5 s), 30 s. Measured (mean pairwise robot distance over the
-    episode [m]; robot-robot collision events): seeds 0 / 1: DWAA 10.70 / 11.50 m, 2 / 7 collisions; noDWAA
-    5.20 / 3.29 m, 16 / 37 collisions. Seeds 0-7: DWAA 9.4-11.5 m, 0-7 collisions; noDWAA
-    3.3-5.2 m, 8-37 collisions.
+    episode [m]; robot-robot collision events): seeds 0 / 1: DWAA 10.70 / 11.50 m, 2 / 7
+    collisions; noDWAA 5.20 / 3.29 m, 16 / 37 collisions. Seeds 0-7: DWAA 9.4-11.5 m, 0-7
+    collisions; noDWAA 3.3-5.2 m, 8-37 collisions.
     """
     spread: dict[str, list[float]] = {"pf_dwaa": [], "pf_nodwaa": []}
     collisions: dict[str, int] = {"pf_dwaa": 0, "pf_nodwaa": 0}
