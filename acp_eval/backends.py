@@ -116,6 +116,12 @@ def _stop(executor: ProcessPoolExecutor, finished: bool) -> None:
             p.terminate()
     for p in processes:
         p.join(timeout=5)
+    # Let the pool's manager thread finish closing its wake-up pipe now: at interpreter exit
+    # concurrent.futures writes to that pipe, and racing its close printed an OSError traceback
+    # after a clean Ctrl-C (seen under load).
+    manager = getattr(executor, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(timeout=5)
 
 
 def run_local(

@@ -5,28 +5,31 @@
 # completion_after_failure_s (completion time minus the first failure), beside the same seeds
 # without failures.
 #   nice acp eval configs/experiments/failures_quick.yaml --out runs/failures_quick --workers 1
+# Measured before the paper geometry and the authors planner profile became the defaults (issue 10):
+# the layout of then is `two_rooms_end` and the planner `profile: acp`, pinned here so the README
+# table reproduces.
 name: failures_quick
 description: "robot failures at 60 s: none / one / two, shared and decentralised beliefs, pf_dwaa"
 scenarios:
-  - {name: two_rooms, label: shared_none}
-  - {name: two_rooms, label: shared_one, overrides: {robots.failures: [{robot: 1, at_s: 60.0}]}}
-  - name: two_rooms
+  - {name: two_rooms_end, label: shared_none}
+  - {name: two_rooms_end, label: shared_one, overrides: {robots.failures: [{robot: 1, at_s: 60.0}]}}
+  - name: two_rooms_end
     label: shared_two
     overrides: {robots.failures: [{robot: 1, at_s: 60.0}, {robot: 2, at_s: 60.0}]}
-  - {name: two_rooms, label: dec_none, overrides: {belief.mode: decentralised, comms.drop: 0.3}}
-  - name: two_rooms
+  - {name: two_rooms_end, label: dec_none, overrides: {belief.mode: decentralised, comms.drop: 0.3}}
+  - name: two_rooms_end
     label: dec_one
     overrides:
       belief.mode: decentralised
       comms.drop: 0.3
       robots.failures: [{robot: 1, at_s: 60.0}]
-  - name: two_rooms
+  - name: two_rooms_end
     label: dec_two
     overrides:
       belief.mode: decentralised
       comms.drop: 0.3
       robots.failures: [{robot: 1, at_s: 60.0}, {robot: 2, at_s: 60.0}]
 methods:
-  - {name: pf_dwaa, horizon: 20, reachable_only: true}
+  - {name: pf_dwaa, profile: acp, horizon: 20, reachable_only: true}
 seeds: 2
 episode: {mode: clear, max_time: 400.0}

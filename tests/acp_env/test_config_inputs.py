@@ -103,7 +103,9 @@ def test_numbers_are_not_coerced(field: str, value: object, expected: str) -> No
 
 
 def test_integers_still_serve_as_floats_and_numpy_scalars_as_numbers() -> None:
-    cfg = load_scenario("two_rooms", overrides={"robots.radius": 1, "robots.starts.0": [-18, -3]})
+    cfg = load_scenario(
+        "two_rooms_end", overrides={"robots.radius": 1, "robots.starts.0": [-18, -3]}
+    )
     assert cfg.robots.radius == 1.0 and cfg.robots.starts[0] == (-18.0, -3.0)
     cfg = load_scenario(
         "two_rooms", overrides={"robots.count": np.int64(3), "robots.radius": np.float32(0.25)}

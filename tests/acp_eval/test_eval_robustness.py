@@ -303,7 +303,7 @@ def test_a_step_that_never_returns_is_interrupted_by_the_limit(
 
 @pytest.mark.parametrize(
     ("option", "value"),
-    [("tolerance", -1.0), ("stuck_time_s", float("nan")), ("replan_period_s", float("inf"))],
+    [("tolerance", -1.0), ("stuck_time_s", float("nan")), ("replan_period_s", 0.0)],
 )
 def test_follower_options_are_validated_before_anything_runs(
     tmp_path: Path, option: str, value: float
@@ -312,7 +312,7 @@ def test_follower_options_are_validated_before_anything_runs(
 
     experiment = quick_experiment(1)
     experiment["methods"] = [{"name": "pf_dwaa", option: value}]
-    with pytest.raises(ExperimentError, match=rf"{option} must be a finite number > 0"):
+    with pytest.raises(ExperimentError, match=rf"{option} must be a (finite )?number > 0"):
         run_experiment(experiment, tmp_path / "r", progress=False)
     assert not (tmp_path / "r").exists()
 
