@@ -3,6 +3,9 @@
 =====================  ======================================================================
 ``train.wrappers``     mixed teams (some robots scripted), the DWAA allocation channel, and
                        ``SingleRobotEnv``, a single-agent Gymnasium env (``acp/SingleRobot-v0``)
+``train.macro``        macro actions: ``MacroActionEnv`` (PettingZoo wrapper, a goal cell per
+                       decision, routed by the grid follower) and its twin ``MacroPolicy``
+``train.macro_sb3``    an SB3 model trained on ``MacroActionEnv`` as an ``acp_env`` policy
 ``train.vec_env``      the parameter-sharing SB3 ``VecEnv`` adapter, in-process and with worker
                        processes (slot k·m+i is robot i of env copy k)
 ``train.features``     ``BeliefCNN``, the default feature extractor (belief raster + state)

@@ -37,6 +37,7 @@ __all__ = [
     "CheckpointConfig",
     "EnvConfig",
     "EvalConfig",
+    "MacroConfig",
     "NormalizeConfig",
     "PPOConfig",
     "PolicyConfig",
@@ -67,6 +68,18 @@ def _check_policy(name: str, field: str) -> None:
         raise ValueError(f"{field}: unknown policy '{name}'; registered policies are {known}")
 
 
+class MacroConfig(_Frozen):
+    """Macro actions (:mod:`train.macro`): each decision picks a goal cell, routed to for one
+    period. ``ppo.gamma`` then discounts *decisions*; inside a period the env's rewards are
+    discounted by ``ppo.gamma ** (1 / k)`` per env step (k = period_s / dt)."""
+
+    period_s: float = Field(default=2.0, gt=0.0, le=600.0)  # [s] between team decisions
+    cell: float = Field(default=2.0, gt=0.0, le=100.0)  # [m] goal cell size
+    candidates: int | None = Field(default=8, ge=1, le=100_000)  # K (None: every goal cell)
+    allocation: bool = True  # rank and describe cells by the robot's DWAA share
+    distance_scale: float = Field(default=10.0, gt=0.0, le=1e4)  # [m] in the ranking score
+
+
 class EnvConfig(_Frozen):
     """What the learners play in: scenario, copies, processes, team make-up, observation extra."""
 
@@ -79,11 +92,14 @@ class EnvConfig(_Frozen):
     teammate_options: dict[str, Any] = Field(default_factory=dict)
     allocation_channel: bool = False  # add the robot's DWAA particles as a belief channel
     allocation_variant: Literal["paper", "consistent"] = "consistent"
+    macro: MacroConfig | None = None  # goal actions instead of velocity commands
 
     @model_validator(mode="after")
     def _check(self) -> EnvConfig:
         if self.workers > self.copies:
             raise ValueError(f"workers ({self.workers}) must not exceed copies ({self.copies})")
+        if self.macro is not None:
+            self._check_macro(self.macro)
         robots = [f"robot_{i}" for i in range(self.scenario_config.robots.count)]
         if self.controlled is not None:
             unknown = [a for a in self.controlled if a not in robots]
@@ -95,6 +111,29 @@ class EnvConfig(_Frozen):
         if self.scripted:
             _check_policy(self.teammates, "teammates")
         return self
+
+    def _check_macro(self, macro: MacroConfig) -> None:
+        dt = self.scenario_config.episode.dt
+        k = round(macro.period_s / dt)
+        if k < 1 or abs(k * dt - macro.period_s) > 1e-6 * macro.period_s:
+            raise ValueError(
+                f"macro.period_s must be a multiple of the scenario's episode.dt = {dt} s, "
+                f"got {macro.period_s}"
+            )
+        if self.controlled is not None:
+            raise ValueError("macro: learning beside scripted robots (controlled) is not supported")
+        if self.allocation_channel:
+            raise ValueError(
+                "macro: allocation_channel is a raster channel; the macro observation has the "
+                "allocation in its goal features (macro.allocation)"
+            )
+
+    @property
+    def macro_steps(self) -> int:
+        """Env steps per decision (1 without macro actions)."""
+        if self.macro is None:
+            return 1
+        return round(self.macro.period_s / self.scenario_config.episode.dt)
 
     @functools.cached_property
     def scenario_config(self) -> ScenarioConfig:
@@ -187,12 +226,27 @@ class EvalConfig(_Frozen):
     first_seed: int = Field(default=1_000_000, ge=0, le=2**31 - 1)  # seeds first_seed, +1, ...
     reference: str | None = "pf_dwaa"  # scripted policy run on the same seeds (None: none)
     reference_options: dict[str, Any] = Field(default_factory=dict)
-    deterministic: bool = True  # act with the policy's mean action
+    # action modes evaluated: the policy's mean action ("mean", method sb3 in eval.csv) and
+    # actions sampled from its distribution with a generator seeded by the episode ("sampled",
+    # method sb3_sampled)
+    modes: tuple[Literal["mean", "sampled"], ...] = ("mean", "sampled")
     at_end: bool = True  # also evaluate the final model
-    save_best: bool = True  # keep the model of the best mean team return in OUT/best/
+    save_best: bool = True  # keep the model of the best evaluation in OUT/best/
+    # what "best" means (train.evaluation.score): "clearing" (default) ranks by the mean time
+    # to clear, an episode not cleared counting max_time x (1 + its accessible mass left /
+    # clear_threshold); "completion_time" the same without the mass term; "accessible_mass"
+    # the mean mass left; "team_return" the mean team return (higher is better)
+    best_metric: Literal["clearing", "completion_time", "accessible_mass", "team_return"] = (
+        "clearing"
+    )
+    best_mode: Literal["mean", "sampled"] = "mean"  # the mode whose result picks best/
 
     @model_validator(mode="after")
     def _check(self) -> EvalConfig:
+        if not self.modes or len(set(self.modes)) < len(self.modes):
+            raise ValueError(f"modes: give distinct modes of ['mean', 'sampled'], got {self.modes}")
+        if self.save_best and self.best_mode not in self.modes:
+            raise ValueError(f"best_mode: '{self.best_mode}' is not evaluated (modes {self.modes})")
         if self.reference is not None and (self.every or self.at_end):
             _check_policy(self.reference, "reference")
         return self
@@ -245,6 +299,16 @@ class TrainConfig(_Frozen):
         if self.algorithm == "ppo":
             return self.ppo or PPOConfig()
         return self.sac or SACConfig()
+
+    def macro_options(self) -> dict[str, Any] | None:
+        """:class:`train.macro.MacroActionEnv` keywords of ``env.macro`` (None: no macro).
+
+        Rewards inside a period are discounted at the per-step rate of the decision ``gamma``
+        (``gamma ** (1 / k)``), so the semi-MDP's returns are the env's discounted returns."""
+        if self.env.macro is None:
+            return None
+        gamma_step = float(self.hyperparameters.gamma) ** (1.0 / self.env.macro_steps)
+        return {**self.env.macro.model_dump(), "gamma_step": gamma_step}
 
     @property
     def n_slots(self) -> int:

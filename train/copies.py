@@ -6,8 +6,9 @@ speaks in slot arrays: slot ``k·m + i`` is learning robot i of copy k. :func:`w
 :class:`SharedObservations`. Nothing here imports torch or
 stable-baselines3, so a worker process costs what the env costs.
 
-Shapes (n = K·m slots): observations ``{"belief": (n, C, H, W), "state": (n, 8)}`` float32;
-actions ``(n, 2)`` float32; rewards ``(n,)`` float32; dones ``(n,)`` bool; infos a list of n dicts.
+Shapes (n = K·m slots): observations ``{"belief": (n, C, H, W), "state": (n, 8)}`` float32
+(``{"goals": (n, K, F), "state": (n, 8)}`` with macro actions); actions ``(n, 2)`` float32
+(``(n,)`` goal indices with macro actions); rewards ``(n,)`` float32; dones ``(n,)`` bool; infos a list of n dicts.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ class TeamSpec:
     allocation_channel: bool = False
     allocation_variant: Literal["paper", "consistent"] = "consistent"
     render_mode: str | None = None
+    macro: Mapping[str, Any] | None = None  # MacroActionEnv keywords (None: velocity actions)
 
     def make(self) -> ParallelEnv:
         return make_team_env(
@@ -58,6 +60,7 @@ class TeamSpec:
             self.allocation_channel,
             self.allocation_variant,
             self.render_mode,
+            macro=self.macro,
         )
 
 

@@ -2,13 +2,20 @@
 
 :class:`Evaluator` is called by ``acp train`` every ``eval.every`` agent-steps (and at the end):
 it runs ``eval.episodes`` episodes of the model in training as the ``sb3`` method would
-(:class:`train.policy.SB3Policy`, with the run's teammates and observation extras), on seeds
-``eval.first_seed, +1, ...`` that no training copy starts from; once per run it runs the
-``eval.reference`` policy (``pf_dwaa`` by default) on the same seeds. Means go to TensorBoard
-(``eval/*``, ``eval_reference/*``), every episode to ``OUT/eval.csv``. The reference is
-deterministic, so a resumed run reuses its rows from ``eval.csv``. When the learned team's mean
-team return beats every earlier evaluation of the run (``eval.csv`` included, so across resumes),
-``on_best(num_timesteps)`` is called (``acp train`` saves the model to ``OUT/best/``).
+(:class:`train.policy.SB3Policy`, or :class:`train.macro.MacroPolicy` for a macro-action run,
+with the run's teammates and observation extras), on seeds ``eval.first_seed, +1, ...`` that no
+training copy starts from, in each of ``eval.modes``: the policy's mean action (method ``sb3``
+in ``eval.csv``) and actions sampled from its distribution, seeded by the episode (method
+``sb3_sampled``). Once per run it runs the ``eval.reference`` policy (``pf_dwaa`` by default)
+on the same seeds. Means go to TensorBoard (``eval/*``, ``eval_sampled/*``,
+``eval_reference/*``), every episode to ``OUT/eval.csv``. The reference is deterministic, so a
+resumed run reuses its rows from ``eval.csv``.
+
+**Best model.** When the ``eval.best_mode`` result is better by ``eval.best_metric``
+(:func:`score`; default ``clearing``: the mean time to clear, an episode not cleared counting
+more than ``max_time`` by its mass left) than every earlier evaluation of the run (``eval.csv``
+included, so across resumes), ``on_best(num_timesteps)`` is called (``acp train`` saves the
+model to ``OUT/best/``).
 """
 
 from __future__ import annotations
@@ -26,11 +33,14 @@ import acp_env
 from acp_env.policies import Policy, make_policy
 from acp_env.rollout import run_episode
 from train.config import TrainConfig
+from train.macro_sb3 import make_macro_sb3_policy
 from train.policy import SB3Policy
 
-__all__ = ["EVAL_COLUMNS", "EVAL_FILE", "Evaluator", "evaluate", "summarize"]
+__all__ = ["EVAL_COLUMNS", "EVAL_FILE", "METHODS", "Evaluator", "evaluate", "score", "summarize"]
 
 EVAL_FILE = "eval.csv"
+METHODS = {"mean": "sb3", "sampled": "sb3_sampled"}  # eval.modes -> method in eval.csv
+LOG_PREFIX = {"mean": "eval", "sampled": "eval_sampled"}
 EVAL_COLUMNS = [
     "num_timesteps",
     "method",
@@ -93,6 +103,25 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, float]:
     return out
 
 
+def score(rows: list[dict[str, Any]], metric: str, max_time: float, threshold: float) -> float:
+    """How good the episodes ``rows`` are by ``metric``; higher is better (see ``EvalConfig``).
+
+    ``clearing``: minus the mean of ``completion_time_s``, an episode not cleared counting
+    ``max_time · (1 + final_accessible_mass / threshold)`` (so any clearing beats none, and
+    less mass left beats more); ``completion_time``: the same with ``max_time`` alone;
+    ``accessible_mass``: minus the mean mass left; ``team_return``: the mean team return.
+    """
+    if metric == "team_return":
+        return float(np.mean([float(r["team_return"]) for r in rows]))
+    masses = np.array([float(r["final_accessible_mass"]) for r in rows])
+    if metric == "accessible_mass":
+        return -float(masses.mean())
+    times = np.array([r["completion_time_s"] for r in rows], dtype=float)  # None -> nan
+    failed = ~np.isfinite(times)
+    penalty = max_time * (1.0 + masses / threshold) if metric == "clearing" else max_time
+    return -float(np.mean(np.where(failed, penalty, times)))
+
+
 class Evaluator:
     """Evaluates the model in training (and, once, the scripted reference) and logs both."""
 
@@ -108,7 +137,8 @@ class Evaluator:
         self.path = out_dir / EVAL_FILE
         saved = self._saved_rows()
         self.reference = self._saved_reference(saved)
-        self.last: dict[str, float] = {}
+        self.last: dict[str, float] = {}  # the means of the last evaluation (first mode)
+        self.results: dict[str, dict[str, float]] = {}  # the last means of every mode
         self.on_best = on_best
         self.best = self._best_so_far(saved)
 
@@ -119,14 +149,20 @@ class Evaluator:
         with self.path.open(newline="", encoding="utf-8") as f:
             return list(csv.DictReader(f))
 
-    @staticmethod
-    def _best_so_far(saved: list[dict[str, str]]) -> float:
-        """The best mean team return of the learned team in ``saved`` (-inf: none yet)."""
-        returns: dict[str, list[float]] = {}
+    def _score(self, rows: list[dict[str, Any]]) -> float:
+        episode = self.config.env.scenario_config.episode
+        return score(rows, self.config.eval.best_metric, episode.max_time, episode.clear_threshold)
+
+    def _best_so_far(self, saved: list[dict[str, str]]) -> float:
+        """The best score of the ``best_mode`` evaluations in ``saved`` (-inf: none yet)."""
+        method = METHODS[self.config.eval.best_mode]
+        by_step: dict[str, list[dict[str, Any]]] = {}
         for r in saved:
-            if r["method"] == "sb3":
-                returns.setdefault(r["num_timesteps"], []).append(_number(r["team_return"]))
-        return max((float(np.mean(v)) for v in returns.values()), default=-math.inf)
+            if r["method"] == method:
+                by_step.setdefault(r["num_timesteps"], []).append(
+                    {k: _number(v) for k, v in r.items() if k in EVAL_COLUMNS[3:6]}
+                )
+        return max((self._score(v) for v in by_step.values()), default=-math.inf)
 
     def _saved_reference(self, saved: list[dict[str, str]]) -> list[dict[str, Any]] | None:
         """The reference's rows of an earlier session of this run (it is deterministic)."""
@@ -148,11 +184,22 @@ class Evaluator:
     def _seeds(self) -> list[int]:
         return [self.config.eval.first_seed + k for k in range(self.config.eval.episodes)]
 
-    def __call__(self, num_timesteps: int) -> None:
+    def _learned(self, deterministic: bool) -> Callable[[Any], Policy]:
+        """A factory of the model's policy in a fresh env, acting as in training."""
         cfg, env = self.config, self.config.env
         normalizer = self.model.get_vec_normalize_env() if cfg.normalize.obs else None
+        macro = cfg.macro_options()
 
-        def learned(e: Any) -> SB3Policy:
+        def learned(e: Any) -> Policy:
+            if macro is not None:
+                return make_macro_sb3_policy(
+                    e,
+                    self.model,
+                    macro,
+                    deterministic=deterministic,
+                    normalizer=normalizer,
+                    torch_threads=None,
+                )
             return SB3Policy(
                 e,
                 self.model,
@@ -162,24 +209,36 @@ class Evaluator:
                 normalizer=normalizer,
                 allocation_channel=env.allocation_channel,
                 allocation_variant=env.allocation_variant,
-                deterministic=cfg.eval.deterministic,
+                deterministic=deterministic,
                 torch_threads=None,
             )
 
-        rows = evaluate(learned, cfg, "sb3")
+        return learned
+
+    def __call__(self, num_timesteps: int) -> None:
+        cfg = self.config
+        rows: list[dict[str, Any]] = []
+        by_mode: dict[str, list[dict[str, Any]]] = {}
+        for mode in cfg.eval.modes:
+            by_mode[mode] = evaluate(self._learned(mode == "mean"), cfg, METHODS[mode])
+            rows += by_mode[mode]
         if cfg.eval.reference is not None and self.reference is None:
             name, options = cfg.eval.reference, cfg.eval.reference_options
             self.reference = evaluate(lambda e: make_policy(name, e, **options), cfg, name)
             rows += self.reference
         self._write(num_timesteps, rows)
         logger = self.model.logger
-        self.last = summarize([r for r in rows if r["method"] == "sb3"])
-        if self.last["team_return"] > self.best:
-            self.best = self.last["team_return"]
-            if self.on_best is not None:
-                self.on_best(num_timesteps)
-        for key, value in self.last.items():
-            logger.record(f"eval/{key}", value)
+        self.results = {mode: summarize(r) for mode, r in by_mode.items()}
+        self.last = self.results[cfg.eval.modes[0]]
+        if cfg.eval.best_mode in by_mode:
+            value = self._score(by_mode[cfg.eval.best_mode])
+            if value > self.best:
+                self.best = value
+                if self.on_best is not None:
+                    self.on_best(num_timesteps)
+        for mode, means in self.results.items():
+            for key, value in means.items():
+                logger.record(f"{LOG_PREFIX[mode]}/{key}", value)
         if self.reference is not None:
             for key, value in summarize(self.reference).items():
                 logger.record(f"eval_reference/{key}", value)

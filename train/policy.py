@@ -288,4 +288,16 @@ def make_sb3_policy(env: Any, model: str | Path | None = None, **options: Any) -
             normalizer = pickle.load(f)  # SB3's own format (VecNormalize.save); trusted files
         normalizer.training = False
     loaded = load_model(zip_path, algorithm, device)
+    if info.get("macro"):  # trained on goal actions (train.macro)
+        from train.macro_sb3 import make_macro_sb3_policy
+
+        return make_macro_sb3_policy(  # type: ignore[return-value]
+            env,
+            loaded,
+            info["macro"],
+            deterministic=settings.get("deterministic", True),
+            seed=settings.get("seed"),
+            normalizer=normalizer,
+            torch_threads=settings.get("torch_threads", 1),
+        )
     return SB3Policy(env, loaded, normalizer=normalizer, **settings)

@@ -94,6 +94,7 @@ def make_vec_env(config: TrainConfig) -> VecEnv:
         env.teammate_options,
         env.allocation_channel,
         env.allocation_variant,
+        macro=config.macro_options(),
     )
     venv: VecEnv = (
         SubprocSharedPolicyVecEnv(spec, env.copies, env.workers)
@@ -183,6 +184,7 @@ def _write_model(model: BaseAlgorithm, config: TrainConfig, folder: Path) -> Non
         scenario_overrides=env.overrides,
         train_config=config.name,
         train_seed=config.seed,
+        macro=config.macro_options(),
     )
 
 

@@ -44,6 +44,7 @@ __all__ = [
     "AllocationRaster",
     "MixedTeamEnv",
     "SingleRobotEnv",
+    "episode_metrics",
     "make_team_env",
     "rename_episode_info",
 ]
@@ -55,11 +56,26 @@ Scenario = str | Path | Mapping[str, Any] | ScenarioConfig
 Obs = dict[str, NDArray[np.float32]]
 
 
+ENV_EPISODE_KEYS = ("acp_episode", "episode")  # where acp_env puts them (newer, older)
+
+
+def episode_metrics(info: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The env's end-of-episode metrics in ``info`` (under any of its keys), or None."""
+    for key in (EPISODE_METRICS_KEY, *ENV_EPISODE_KEYS):
+        value = info.get(key)
+        if isinstance(value, Mapping) and "completion_time_s" in value:
+            return dict(value)
+    return None
+
+
 def rename_episode_info(info: dict[str, Any]) -> dict[str, Any]:
-    """``info`` with the env's ``episode`` metrics moved to ``episode_metrics`` (see above)."""
-    if "episode" in info:
-        info = dict(info)
-        info[EPISODE_METRICS_KEY] = info.pop("episode")
+    """``info`` with the env's episode metrics (``acp_episode`` or ``episode``) moved to
+    ``episode_metrics`` (see above)."""
+    for key in ENV_EPISODE_KEYS:
+        if key in info:
+            info = dict(info)
+            info[EPISODE_METRICS_KEY] = info.pop(key)
+            break
     return info
 
 
@@ -271,14 +287,22 @@ def make_team_env(
     allocation_variant: Literal["paper", "consistent"] = "consistent",
     render_mode: str | None = None,
     overrides: Mapping[str, Any] | None = None,
+    macro: Mapping[str, Any] | None = None,
 ) -> ParallelEnv:
-    """The env a learner sees: ``acp_env`` → :class:`MixedTeamEnv` → :class:`AllocationChannel`.
+    """The env a learner sees: ``acp_env`` → :class:`MixedTeamEnv` → :class:`AllocationChannel`,
+    or ``acp_env`` → :class:`train.macro.MacroActionEnv` (keywords ``macro``) for goal actions.
 
     Each layer is added only when asked for (no scripted robots: no :class:`MixedTeamEnv`).
     """
     env: ParallelEnv = acp_env.parallel_env(
         scenario, render_mode=render_mode, **dict(overrides or {})
     )
+    if macro is not None:
+        if scripted or allocation_channel:
+            raise ValueError("macro actions do not combine with scripted robots or the raster")
+        from train.macro import MacroActionEnv
+
+        return MacroActionEnv(env, **dict(macro))
     if scripted:
         env = MixedTeamEnv(env, scripted, teammates, teammate_options)
     if allocation_channel:

@@ -71,14 +71,18 @@ def test_same_seed_gives_bit_identical_weights(
     assert not _same(wa, _weights(d.model_path))
 
 
-def _best_step(out: Path) -> int:
-    """The evaluation step with the best mean team return of the learned team in eval.csv."""
-    returns: dict[int, list[float]] = {}
+def _best_step(out: Path, max_time: float = 20.0, threshold: float = 0.01) -> int:
+    """The evaluation step of the mean-action team that clears best in eval.csv: the least mean
+    time to clear, an uncleared episode counting max_time x (1 + mass left / threshold)."""
+    costs: dict[int, list[float]] = {}
     with (out / "eval.csv").open() as f:
         for r in csv.DictReader(f):
             if r["method"] == "sb3":
-                returns.setdefault(int(r["num_timesteps"]), []).append(float(r["team_return"]))
-    return max(returns, key=lambda k: (np.mean(returns[k]), -k))  # the first of equal bests
+                t = r["completion_time_s"]
+                mass = float(r["final_accessible_mass"])
+                cost = float(t) if t else max_time * (1 + mass / threshold)
+                costs.setdefault(int(r["num_timesteps"]), []).append(cost)
+    return min(costs, key=lambda k: (np.mean(costs[k]), k))  # the first of equal bests
 
 
 def _assert_best_saved(out: Path) -> None:
@@ -95,7 +99,10 @@ def test_smoke_train_resume_load_episode(tmp_path: Path) -> None:
     assert (out / "model.zip").is_file() and (out / "config.yaml").is_file()
     assert list((out / "tb").glob("events.out.tfevents.*"))
     rows = (out / "eval.csv").read_text().splitlines()
-    assert rows[0].startswith("num_timesteps,method,seed") and len(rows) == 1 + 2 + 2 + 2
+    # two evaluations x 2 episodes x (mean action, sampled), the reference once
+    assert rows[0].startswith("num_timesteps,method,seed") and len(rows) == 1 + 4 + 2 + 4
+    methods = [r.split(",")[1] for r in rows[1:]]
+    assert methods.count("sb3") == methods.count("sb3_sampled") == 4
     checkpoint = latest_checkpoint(out)
     assert checkpoint is not None and checkpoint.name == "step_000000004096"
     assert {p.name for p in checkpoint.iterdir()} == {
@@ -298,7 +305,9 @@ def test_best_model_callback_follows_the_mean_return_across_sessions(
 ) -> None:
     import train.evaluation as evaluation
 
-    cfg = load_train_config(_tiny(small_scenario, tmp_path))
+    cfg = load_train_config(
+        _tiny(small_scenario, tmp_path), {"eval.best_metric": "team_return", "eval.modes": ["mean"]}
+    )
     returns = iter([[1.0, 1.0], [4.0, 2.0], [2.0, 2.0], [5.0, 6.0], [5.0, 5.0], [9.0, 0.0]])
 
     def fake_evaluate(factory: Any, config: Any, method: str) -> list[dict[str, Any]]:

@@ -1,0 +1,287 @@
+"""Macro actions (train.macro): goal cells, the semi-MDP wrapper, its policy twin, training."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+from pettingzoo.utils.wrappers import BaseParallelWrapper
+
+import acp_env
+from acp_env.config import ScenarioConfig
+from acp_env.maps import FloorPlan
+from acp_env.rollout import run_episode
+from train.config import load_train_config
+from train.macro import N_FEATURES, MacroActionEnv, MacroGrid, MacroPolicy
+from train.macro_sb3 import ModelChooser
+from train.policy import make_sb3_policy
+from train.trainer import train
+from train.vec_env import SharedPolicyVecEnv, TeamSpec
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+SHORT = {"episode.max_time": 12.0, "filter.n_particles": 300}
+
+
+def _env(scenario: Any = "two_rooms", **overrides: Any) -> Any:
+    return acp_env.parallel_env(scenario, **{**SHORT, **overrides})
+
+
+# ---------------------------------------------------------------------- the goal grid
+
+
+def test_goal_grid_of_two_rooms_covers_the_large_room_only() -> None:
+    base = _env().unwrapped
+    grid = MacroGrid(base.floorplan, base.config.robots.radius, cell=2.0)
+    # the large room is 39.8 x 7.6 m: 20 x 4 goal cells of 2 m; the closed room has none
+    assert grid.shape == (4, 20) and grid.n_goals == 80
+    assert np.all(base.floorplan.clearance_at(grid.points) >= base.config.robots.radius)
+    assert np.array_equal(grid.cell_of(grid.points), np.arange(80))
+    assert np.all(grid.cell_of(np.array([[-1.4, 4.3]])) == -1)  # inside the small room
+    lengths = grid.route_lengths(np.array([12.0, -2.0]))
+    assert np.all(np.isfinite(lengths)) and lengths.max() < grid.longest_route
+
+
+@settings(max_examples=40, deadline=None)
+@given(x=st.floats(0.35, 5.65), y=st.floats(0.35, 2.65))
+def test_every_free_point_lies_in_its_goal_cell(small_floorplan: FloorPlan, x: float, y: float) -> None:
+    grid = MacroGrid(small_floorplan, radius=0.3, cell=1.0)
+    g = int(grid.cell_of(np.array([[x, y]]))[0])
+    assert g >= 0
+    lo = grid.origin + grid.rc[g][::-1] * grid.cell
+    assert np.all(lo - 1e-9 <= (x, y)) and np.all((x, y) < lo + grid.cell + 1e-9)
+    mass = grid.mass(np.array([g, g, -1]), np.array([0.25, 0.5, 1.0]))
+    assert mass.sum() == pytest.approx(0.75) and mass[g] == pytest.approx(0.75)
+
+
+# ---------------------------------------------------------------------- the wrapper
+
+
+def test_macro_env_passes_pettingzoo_api_and_seed_tests() -> None:
+    parallel_api_test(MacroActionEnv(_env(), period_s=1.0), num_cycles=20)
+    parallel_seed_test(lambda: MacroActionEnv(_env(), period_s=1.0), num_cycles=10)
+    parallel_api_test(MacroActionEnv(_env(), period_s=1.0, candidates=None), num_cycles=5)
+
+
+def test_spaces_and_observation_ranges() -> None:
+    env = MacroActionEnv(_env(), period_s=2.0, candidates=6)
+    obs, _ = env.reset(seed=1)
+    space = env.observation_space("robot_0")
+    assert space["goals"].shape == (6, N_FEATURES) and env.action_space("robot_0").n == 6
+    for o in obs.values():
+        assert space.contains(o)
+    # candidate 0 is the robot's best-scored cell: some allocated mass, and sorted scores
+    c = env.controller
+    assert np.all(obs["robot_0"]["goals"][:, 1] >= 0) and obs["robot_0"]["goals"][0, 1] > 0
+    everything = MacroActionEnv(_env(), candidates=None)
+    obs, _ = everything.reset(seed=1)
+    assert obs["robot_0"]["goals"].shape == (80, N_FEATURES)
+    # fixed order: the goal column 6 (relative x) grows along each row of the coarse grid
+    assert np.all(np.diff(obs["robot_0"]["goals"][:20, 6]) > 0)
+    assert np.array_equal(everything.controller.candidates[0], np.arange(80))
+    assert c.steps_per_decision == 10
+
+
+class _Recorder(BaseParallelWrapper):
+    """Records the env's per-step rewards under the macro wrapper."""
+
+    def __init__(self, env: Any) -> None:
+        super().__init__(env)
+        self.rewards: list[float] = []
+
+    def step(self, actions: Any) -> Any:
+        out = self.env.step(actions)
+        self.rewards.append(out[1][self.env.possible_agents[0]])
+        return out
+
+
+def test_macro_reward_is_the_discounted_sum_of_the_env_rewards_and_ends_mid_period() -> None:
+    rec = _Recorder(_env(**{"episode.max_time": 3.0, "reward.time": 1.0}))
+    env = MacroActionEnv(rec, gamma_step=0.9, period_s=2.0)
+    env.reset(seed=3)
+    _, rewards, terms, truncs, infos = env.step(dict.fromkeys(env.agents, 0))
+    assert len(rec.rewards) == 10 and infos["robot_0"]["macro_env_steps"] == 10
+    expected = sum(0.9**j * r for j, r in enumerate(rec.rewards))
+    assert rewards["robot_0"] == pytest.approx(expected) and rewards["robot_1"] == rewards["robot_0"]
+    assert not truncs["robot_0"] and env.decision_gamma == pytest.approx(0.9**10)
+    rec.rewards.clear()
+    obs, rewards, terms, truncs, infos = env.step(dict.fromkeys(env.agents, 1))
+    # 3 s = 15 env steps: the second decision is cut after 5 of its 10 steps, truncated
+    assert len(rec.rewards) == 5 and infos["robot_0"]["macro_env_steps"] == 5
+    assert all(truncs.values()) and not any(terms.values()) and env.agents == []
+    assert set(obs) == set(env.possible_agents) and "episode" in infos["robot_0"]
+    assert rewards["robot_0"] == pytest.approx(sum(0.9**j * r for j, r in enumerate(rec.rewards)))
+
+
+class _InfoRecorder(BaseParallelWrapper):
+    """Sums the env's per-step contact events (all robots) under the macro wrapper."""
+
+    def __init__(self, env: Any) -> None:
+        super().__init__(env)
+        self.events = {"collisions_robot_robot": 0, "collisions_robot_wall": 0}
+
+    def step(self, actions: Any) -> Any:
+        out = self.env.step(actions)
+        for info in out[4].values():
+            for key in self.events:
+                self.events[key] += info[key]
+        return out
+
+
+def test_contact_events_are_summed_over_the_period(small_scenario: ScenarioConfig) -> None:
+    rec = _InfoRecorder(acp_env.parallel_env(small_scenario, **{"robots.count": 4}))
+    env = MacroActionEnv(rec, period_s=2.0, cell=1.0, candidates=None)
+    env.reset(seed=0)
+    summed = {"collisions_robot_robot": 0, "collisions_robot_wall": 0}
+    for k in range(6):  # every robot to the same two cells in turn: they bump into each other
+        *_, infos = env.step(dict.fromkeys(env.agents, 3 * (k % 2)))
+        for info in infos.values():
+            for key in summed:
+                summed[key] += info[key]
+    assert summed == rec.events and summed["collisions_robot_robot"] > 0
+    metrics = env.unwrapped.episode_metrics()
+    assert 2 * metrics["collisions_robot_robot"] == summed["collisions_robot_robot"]
+
+
+def test_bad_macro_input_is_a_clear_error() -> None:
+    env = MacroActionEnv(_env(), candidates=4)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="not a candidate index in \\[0, 4\\)"):
+        env.step(dict.fromkeys(env.agents, 4))
+    with pytest.raises(ValueError, match="one goal index for every live robot"):
+        env.step({"robot_0": 0})
+    with pytest.raises(ValueError, match="multiple of the env's dt"):
+        MacroActionEnv(_env(), period_s=0.3)
+    with pytest.raises(ValueError, match="candidates must be in \\[1, 80\\]"):
+        MacroActionEnv(_env(), candidates=81)
+    with pytest.raises(ValueError, match="gamma_step"):
+        MacroActionEnv(_env(), gamma_step=0.0)
+
+
+def _greedy_rule(batch: dict[str, np.ndarray]) -> np.ndarray:
+    """A deterministic rule of the observation: most allocated mass, then teammate-free."""
+    goals = batch["goals"]
+    return np.argmax(goals[:, :, 1] - 0.5 * goals[:, :, 4], axis=1)
+
+
+def test_macro_policy_in_the_plain_env_replays_the_wrapper_episode() -> None:
+    overrides = {"episode.max_time": 40.0}
+    wrapped = MacroActionEnv(_env(**overrides), period_s=2.0, candidates=8)
+    obs, _ = wrapped.reset(seed=11)
+    rewards = 0.0
+    while wrapped.agents:
+        live = list(wrapped.agents)
+        batch = {k: np.stack([obs[a][k] for a in live]) for k in ("goals", "state")}
+        chosen = _greedy_rule(batch)
+        obs, r, _, _, infos = wrapped.step({a: int(chosen[j]) for j, a in enumerate(live)})
+        rewards += r["robot_0"]
+    plain = _env(**overrides)
+    result = run_episode(plain, MacroPolicy(plain, _greedy_rule, period_s=2.0, candidates=8), 11)
+    expected = infos["robot_0"]["episode"]
+    for key in ("steps", "final_accessible_mass", "collisions_robot_robot", "completion_time_s"):
+        assert result.metrics[key] == expected[key]
+    assert result.metrics["team_return"] == pytest.approx(rewards)
+    assert result.metrics["n_decisions"] == 20
+
+
+# ---------------------------------------------------------------------- SB3
+
+
+def test_vec_env_of_macro_copies_is_an_sb3_vec_env(small_scenario: ScenarioConfig) -> None:
+    from stable_baselines3.common.vec_env import VecCheckNan
+
+    macro = {"period_s": 1.0, "cell": 1.0, "candidates": 5, "gamma_step": 0.99}
+    venv = VecCheckNan(SharedPolicyVecEnv(TeamSpec(small_scenario, macro=macro), 2))
+    venv.seed(4)
+    obs = venv.reset()
+    assert obs["goals"].shape == (4, 5, N_FEATURES) and obs["state"].shape == (4, 8)
+    for _ in range(3):
+        obs, rewards, dones, infos = venv.step(np.array([0, 1, 2, 4]))
+    assert rewards.shape == (4,) and rewards[0] == rewards[1] and not dones.any()
+    assert infos[0]["macro_env_steps"] == 5
+    venv.close()
+
+
+def _tiny_macro(small_scenario: ScenarioConfig, tmp_path: Path) -> dict[str, Any]:
+    path = tmp_path / "small.yaml"
+    path.write_text(json.dumps(small_scenario.model_dump(mode="json")))
+    return {
+        "name": "tiny_macro",
+        "total_steps": 128,
+        "seed": 2,
+        "env": {
+            "scenario": str(path),
+            "copies": 2,
+            "overrides": {"episode.max_time": 20.0},
+            "macro": {"period_s": 1.0, "cell": 1.0, "candidates": 4},
+        },
+        "policy": {"extractor": "combined", "net_arch": [16]},
+        "ppo": {"n_steps": 16, "batch_size": 32, "n_epochs": 2, "gamma": 0.9},
+        "eval": {"every": 64, "episodes": 2, "reference": None, "first_seed": 100},
+        "progress_bar": False,
+    }
+
+
+def test_macro_training_run_evaluates_both_modes_and_acts_as_the_sb3_method(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    cfg = load_train_config(_tiny_macro(small_scenario, tmp_path))
+    assert cfg.macro_options()["gamma_step"] == pytest.approx(0.9 ** (1 / 5))  # type: ignore[index]
+    result = train(cfg, tmp_path / "run")
+    info = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert info["macro"]["candidates"] == 4 and info["macro"]["period_s"] == 1.0
+    rows = (tmp_path / "run" / "eval.csv").read_text().splitlines()[1:]
+    methods = [r.split(",")[1] for r in rows]
+    assert methods.count("sb3") == methods.count("sb3_sampled") == 2 * 2  # at 64 and at the end
+    assert (tmp_path / "run" / "best" / "model.zip").is_file()
+
+    env = acp_env.parallel_env(small_scenario, **{"episode.max_time": 20.0})
+    policy = make_sb3_policy(env, model=result.model_path)
+    assert isinstance(policy, MacroPolicy)
+    first = run_episode(env, policy, seed=7).metrics
+    assert first["n_decisions"] == 20 and first["steps"] == 100
+    assert run_episode(env, policy, seed=7).metrics["team_return"] == first["team_return"]
+    sampled = make_sb3_policy(env, model=result.model_path, deterministic=False)
+    a = run_episode(env, sampled, seed=8).metrics
+    b = run_episode(env, sampled, seed=8).metrics
+    assert a["team_return"] == b["team_return"] and a["steps"] == b["steps"]
+
+
+def test_model_chooser_samples_from_the_policy_distribution(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    result = train(load_train_config(_tiny_macro(small_scenario, tmp_path)), tmp_path / "c")
+    policy = make_sb3_policy(acp_env.parallel_env(small_scenario), model=result.model_path)
+    chooser = policy.choose
+    assert isinstance(chooser, ModelChooser)
+    env = MacroActionEnv(acp_env.parallel_env(small_scenario), period_s=1.0, cell=1.0, candidates=4)
+    obs, _ = env.reset(seed=0)
+    batch = {k: np.stack([obs[a][k] for a in env.agents]) for k in ("goals", "state")}
+    probs = chooser.probabilities(batch)
+    assert probs.shape == (2, 4) and np.allclose(probs.sum(axis=1), 1.0)
+    assert np.array_equal(chooser(batch), np.argmax(probs, axis=1))
+    sampler = ModelChooser(chooser.model, deterministic=False, seed=3)
+    draws = np.stack([sampler(batch) for _ in range(4000)])
+    freq = np.stack([np.bincount(draws[:, j], minlength=4) / 4000 for j in range(2)])
+    np.testing.assert_allclose(freq, probs, atol=0.03)
+    sampler.reset(seed=3)
+    again = np.stack([sampler(batch) for _ in range(4000)])
+    assert np.array_equal(draws, again)
+
+
+def test_macro_config_errors_name_the_field(small_scenario: ScenarioConfig, tmp_path: Path) -> None:
+    from train.config import TrainConfigError
+
+    raw = _tiny_macro(small_scenario, tmp_path)
+    with pytest.raises(TrainConfigError, match="macro.period_s must be a multiple"):
+        load_train_config(raw, {"env.macro.period_s": 0.3})
+    with pytest.raises(TrainConfigError, match="scripted robots"):
+        load_train_config(raw, {"env.controlled": ["robot_0"]})
+    with pytest.raises(TrainConfigError, match="best_mode"):
+        load_train_config(raw, {"eval.modes": ["sampled"]})

@@ -1,0 +1,459 @@
+"""Macro actions: a robot's action is a goal on a coarse grid, driven there by the grid router.
+
+The base env learns 5 Hz velocity commands over 3,000-step episodes. Here a decision picks a
+**goal cell** of a coarse grid over the robots' accessible region; the project's grid-route
+follower (:class:`baselines.navigation.GridRoutes` + :class:`~baselines.navigation.PathFollower`)
+drives the robot there for one **macro period** of ``period_s`` seconds (the robot waits at the
+goal if it arrives early). Every robot decides at the same instants (every ``k = period_s / dt``
+env steps), so a team step is one semi-MDP step of fixed length: ~30-300 decisions per episode
+instead of 3,000, and no robot is ever half-way through a decision when the others choose.
+
+=====================  ====================================================================
+``MacroGrid``          the coarse goal cells of a floor plan and the particle mass in each
+``MacroController``    goal features, candidate goals, routes and velocity commands: the logic
+                       shared by the wrapper (training) and :class:`MacroPolicy` (evaluation)
+``MacroActionEnv``     PettingZoo parallel wrapper: ``Discrete(K)`` goal actions, the goal
+                       observation below, rewards summed over the macro period
+``MacroPolicy``        an :class:`acp_env.policies.Policy` acting with a model trained on
+                       :class:`MacroActionEnv` in the plain env, step for step as in training
+=====================  ====================================================================
+
+**Action** (per robot): ``Discrete(K)``, the index of one of the robot's K candidate goals.
+With ``candidates=None`` the candidates are all G goal cells in a fixed order (row-major over
+the coarse grid: a "go to cell k" action space); with ``candidates=K`` they are the K cells of
+highest ``score = mass / (1 + route length / distance_scale)`` for this robot, best first (ties:
+nearest first), where mass is the robot's DWAA share of the belief in the cell
+(``allocation=True``: the partition of :func:`baselines.allocation.consistent_owners` of the
+particles in the accessible region, the paper's III-C on the reachable particles) or all the
+accessible belief in the cell.
+
+**Observation** (per robot, at decision time): ``Dict(goals=Box(0, 1, (K, F)), state=Box(-1, 1,
+(8,)))``; ``state`` is the env's own state vector and row j of ``goals`` describes candidate j
+(F = :data:`N_FEATURES`)::
+
+    0 accessible belief mass in the cell / the largest cell mass     (0 where none is left)
+    1 the robot's allocated mass in the cell / its largest cell mass (= 0 when allocation off)
+    2 route length from the robot / the grid's longest route                (clipped to 1)
+    3 shortest route length from a teammate / the grid's longest route       (clipped to 1)
+    4 teammates whose current goal is this cell / (m - 1)
+    5 teammates inside this cell now / (m - 1)
+    6 (cell x - robot x) / map width  · 0.5 + 0.5                          (in [0, 1])
+    7 (cell y - robot y) / map height · 0.5 + 0.5
+    8 1 if this cell is the robot's current goal
+    9 the accessible belief mass in the cell, as a fraction of all of it
+
+**Reward** (per robot, the team's): the env's reward summed over the macro period, discounted
+inside it: ``R = sum_{j<k} gamma_step^j r_{t+j}``; a learner then discounts decisions by
+``gamma_step^k`` (:attr:`MacroActionEnv.decision_gamma`), so returns equal the env's discounted
+returns exactly. An episode that ends inside a period ends the macro step there (terminated or
+truncated as the env says; the step's ``info["macro_env_steps"]`` says how many env steps ran).
+
+**Infos**: the last env step's, with the event counts (``collisions_robot_robot``,
+``collisions_robot_wall``) summed over the period and ``detected`` true if any step detected.
+
+Seeding: the controller draws no random numbers; ``reset(seed=s)`` seeds the env only, so an
+episode is reproduced bit for bit by its seed and its actions.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+from pettingzoo import ParallelEnv
+from pettingzoo.utils.wrappers import BaseParallelWrapper
+
+from acp_env.maps import FloorPlan
+from baselines.allocation import consistent_owners
+from baselines.navigation import GridRoutes, PathFollower
+
+__all__ = [
+    "EVENT_KEYS",
+    "N_FEATURES",
+    "MacroActionEnv",
+    "MacroController",
+    "MacroGrid",
+    "MacroPolicy",
+]
+
+AgentID = str
+FloatArray = NDArray[np.float64]
+N_FEATURES = 10
+EVENT_KEYS = ("collisions_robot_robot", "collisions_robot_wall")
+
+
+class MacroGrid:
+    """The goal cells: a ``cell`` m grid over the free cells of the robots' route grid.
+
+    A goal cell is a ``cell`` × ``cell`` square (aligned with the route grid's corner) holding
+    at least one route-grid cell a robot fits in; its **goal point** is the free route-grid cell
+    nearest the mean of those. Goal cells are numbered row-major (y then x).
+
+    Attributes: ``routes`` (the :class:`GridRoutes`, ``route_cell`` m), ``points`` (G, 2) goal
+    points [m], ``rc`` (G, 2) coarse (row, col), ``origin`` (2,) [m] the coarse grid's corner.
+    """
+
+    def __init__(
+        self, floorplan: FloorPlan, radius: float, cell: float = 2.0, route_cell: float = 0.5
+    ) -> None:
+        if not cell > 0 or not route_cell > 0:
+            raise ValueError(f"macro cell sizes must be > 0 [m], got {cell} and {route_cell}")
+        self.floorplan = floorplan
+        self.cell = cell
+        self.routes = GridRoutes(floorplan, radius, route_cell)
+        free = np.flatnonzero(self.routes.free)
+        if len(free) == 0:
+            raise ValueError("macro goals: no route-grid cell is free for this robot radius")
+        centres = self.routes.centers[free]
+        self.origin = centres.min(axis=0) - 0.5 * route_cell
+        rc = np.floor((centres - self.origin) / cell).astype(np.int64)[:, ::-1]  # (row, col)
+        self.shape = (int(rc[:, 0].max()) + 1, int(rc[:, 1].max()) + 1)
+        keys = rc[:, 0] * self.shape[1] + rc[:, 1]
+        uniq, inverse = np.unique(keys, return_inverse=True)
+        self.rc = np.stack([uniq // self.shape[1], uniq % self.shape[1]], axis=1)
+        points = []
+        for g in range(len(uniq)):
+            members = centres[inverse == g]
+            nearest = np.argmin(np.sum((members - members.mean(axis=0)) ** 2, axis=1))
+            points.append(members[nearest])
+        self.points: FloatArray = np.asarray(points)
+        self._lookup = np.full(self.shape[0] * self.shape[1], -1, dtype=np.int64)
+        self._lookup[uniq] = np.arange(len(uniq))
+        # the route-grid cell of each goal point (they are free cells: their own index)
+        self._point_cells = np.array([self.routes.nearest_free(p) for p in self.points])
+        self.longest_route = self._longest_route()
+
+    @property
+    def n_goals(self) -> int:
+        return len(self.points)
+
+    def _longest_route(self) -> float:
+        d = self.routes.distances_from(self.points[0])
+        finite = d[np.isfinite(d)]
+        return float(max(2.0 * finite.max(), self.cell)) if len(finite) else self.cell
+
+    def cell_of(self, points: FloatArray) -> NDArray[np.int64]:
+        """(N,) goal cell of each point (N, 2) [m]; -1 outside every goal cell."""
+        rc = np.floor((np.asarray(points, float) - self.origin) / self.cell).astype(np.int64)
+        rows, cols = rc[:, 1], rc[:, 0]
+        inside = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
+        out = np.full(len(rc), -1, dtype=np.int64)
+        out[inside] = self._lookup[rows[inside] * self.shape[1] + cols[inside]]
+        return out
+
+    def mass(self, cells: NDArray[np.int64], weights: FloatArray) -> FloatArray:
+        """(G,) summed ``weights`` per goal cell (``cells`` from :meth:`cell_of`; -1 ignored)."""
+        ok = cells >= 0
+        return np.bincount(cells[ok], weights=weights[ok], minlength=self.n_goals)
+
+    def route_lengths(self, start: FloatArray) -> FloatArray:
+        """(G,) route length [m] from ``start`` (2,) to every goal point (inf: unreachable)."""
+        d: FloatArray = self.routes.distances_from(start)[self._point_cells]
+        return d
+
+
+class MacroController:
+    """Goal features, candidates, routes and velocity commands for every robot of one env.
+
+    ``env``: the ``acp_env`` env (or a wrapper). ``period_s`` [s]: the macro period (a multiple
+    of the env's ``dt``). ``cell`` [m]: goal cell size. ``candidates``: K (None: every goal
+    cell, fixed order). ``allocation``: score and feature 1 use the robot's DWAA share.
+    ``distance_scale`` [m]: the route length that halves a cell's score. ``stuck_time_s``: a
+    robot that makes no progress this long is re-routed to its goal.
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        period_s: float = 2.0,
+        cell: float = 2.0,
+        candidates: int | None = 8,
+        allocation: bool = True,
+        distance_scale: float = 10.0,
+        tolerance: float = 0.35,
+        stuck_time_s: float = 1.0,
+    ) -> None:
+        self.env = env.unwrapped
+        dt = self.env.dt
+        k = round(period_s / dt)
+        if k < 1 or not math.isclose(k * dt, period_s, rel_tol=1e-6, abs_tol=1e-9):
+            raise ValueError(
+                f"macro period_s must be a positive multiple of the env's dt = {dt} s, "
+                f"got {period_s}"
+            )
+        if not distance_scale > 0:
+            raise ValueError(f"macro distance_scale must be > 0 [m], got {distance_scale}")
+        self.steps_per_decision = k
+        self.period_s = period_s
+        cfg = self.env.config
+        self.grid = MacroGrid(self.env.floorplan, cfg.robots.radius, cell)
+        g = self.grid.n_goals
+        if candidates is not None and not 1 <= candidates <= g:
+            raise ValueError(
+                f"macro candidates must be in [1, {g}] (the goal cells of this map at "
+                f"cell = {cell} m) or null for all of them, got {candidates}"
+            )
+        self.n_candidates = g if candidates is None else candidates
+        self.ranked = candidates is not None
+        self.allocation = allocation
+        self.distance_scale = distance_scale
+        self.tolerance = tolerance
+        self.stuck_time_s = stuck_time_s
+        self.agents = list(self.env.possible_agents)
+        self.m = len(self.agents)
+        self.p_ini = np.array(cfg.coordination.p_ini, dtype=float)
+        self.p_end = np.array(cfg.coordination.p_end, dtype=float)
+        b = self.env.floorplan.bounds
+        self._extent = np.array([b.x1 - b.x0, b.y1 - b.y0], dtype=float)
+        self.observation_space = spaces.Dict(
+            {
+                "goals": spaces.Box(0.0, 1.0, (self.n_candidates, N_FEATURES), np.float32),
+                "state": self.env.observation_space(self.agents[0])["state"],
+            }
+        )
+        self.action_space = spaces.Discrete(self.n_candidates)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous episode (call after ``env.reset``): no goals, no candidates."""
+        self.followers = [PathFollower(self.tolerance, self.stuck_time_s) for _ in self.agents]
+        self.goal_cells = np.full(self.m, -1, dtype=np.int64)
+        self.candidates = np.tile(np.arange(self.n_candidates), (self.m, 1))
+
+    # ------------------------------------------------------------------ observation
+
+    def _belief_masses(self) -> tuple[FloatArray, FloatArray]:
+        """(G,) accessible mass per cell and (m, G) each robot's allocated mass per cell."""
+        pf = self.env.belief
+        cells = self.grid.cell_of(pf.positions)
+        reach = cells >= 0
+        reach &= self.env.floorplan.is_accessible(pf.positions)
+        w = np.where(reach, pf.weights, 0.0)
+        total = self.grid.mass(cells, w)
+        own = np.zeros((self.m, self.grid.n_goals))
+        if self.allocation and reach.any():
+            idx = np.flatnonzero(reach)
+            owners = consistent_owners(pf.positions[idx], w[idx], self.m, self.p_ini, self.p_end)
+            for i in range(self.m):
+                mine = idx[owners == i]
+                own[i] = self.grid.mass(cells[mine], w[mine])
+        elif not self.allocation:
+            own[:] = total
+        return total, own
+
+    def observe(self) -> dict[AgentID, dict[str, NDArray[np.float32]]]:
+        """The observation of every robot now (module docstring); sets :attr:`candidates`."""
+        env = self.env
+        positions = env.robot_positions
+        total, own = self._belief_masses()
+        lengths = np.stack([self.grid.route_lengths(p) for p in positions])  # (m, G)
+        here = self.grid.cell_of(positions)
+        longest = self.grid.longest_route
+        g = self.grid.n_goals
+        rel = (self.grid.points[None] - positions[:, None]) / self._extent  # (m, G, 2)
+        state = env._state_vectors  # (m, 8) as in the env's own observation
+        all_mass = total.sum()
+        obs = {}
+        for i, agent in enumerate(self.agents):
+            others = [j for j in range(self.m) if j != i]
+            feats = np.zeros((g, N_FEATURES))
+            feats[:, 0] = total / total.max() if total.max() > 0 else 0.0
+            feats[:, 1] = own[i] / own[i].max() if own[i].max() > 0 else 0.0
+            feats[:, 2] = np.minimum(lengths[i] / longest, 1.0)
+            if others:
+                feats[:, 3] = np.minimum(lengths[others].min(axis=0) / longest, 1.0)
+                goals = self.goal_cells[others]
+                feats[:, 4] = np.bincount(goals[goals >= 0], minlength=g) / len(others)
+                inside = here[others]
+                feats[:, 5] = np.bincount(inside[inside >= 0], minlength=g) / len(others)
+            else:
+                feats[:, 3] = 1.0
+            feats[:, 6:8] = np.clip(0.5 * rel[i] + 0.5, 0.0, 1.0)
+            if self.goal_cells[i] >= 0:
+                feats[self.goal_cells[i], 8] = 1.0
+            feats[:, 9] = total / all_mass if all_mass > 0 else 0.0
+            order = self._rank(own[i], lengths[i]) if self.ranked else np.arange(g)
+            self.candidates[i] = order[: self.n_candidates]
+            obs[agent] = {
+                "goals": feats[self.candidates[i]].astype(np.float32),
+                "state": np.asarray(state[i], dtype=np.float32),
+            }
+        return {a: obs[a] for a in env.agents} if env.agents else obs
+
+    def _rank(self, mass: FloatArray, lengths: FloatArray) -> NDArray[np.int64]:
+        """Goal cells by decreasing ``mass / (1 + length / distance_scale)``, then nearest."""
+        finite = np.where(np.isfinite(lengths), lengths, 1e9)
+        score = np.where(np.isfinite(lengths), mass / (1.0 + finite / self.distance_scale), 0.0)
+        return np.lexsort((np.arange(len(mass)), finite, -score))
+
+    # ------------------------------------------------------------------ acting
+
+    def decide(self, actions: Mapping[AgentID, Any]) -> None:
+        """Route each robot in ``actions`` to the goal of its chosen candidate index."""
+        positions = self.env.robot_positions
+        for agent, action in actions.items():
+            i = self.agents.index(agent)
+            a = int(np.asarray(action).reshape(-1)[0]) if np.ndim(action) else int(action)
+            if not 0 <= a < self.n_candidates:
+                raise ValueError(
+                    f"macro action of {agent}: {action!r} is not a candidate index in "
+                    f"[0, {self.n_candidates})"
+                )
+            goal = int(self.candidates[i, a])
+            if goal != self.goal_cells[i] or self.followers[i].done:
+                self.goal_cells[i] = goal
+                self._route(i, positions[i])
+
+    def _route(self, i: int, start: FloatArray) -> None:
+        goal = self.grid.points[self.goal_cells[i]]
+        path = self.grid.routes.route(start, goal)
+        self.followers[i].set_path(np.vstack([path[1:], goal]) if len(path) > 1 else path)
+
+    def commands(self) -> dict[AgentID, NDArray[np.float32]]:
+        """(2,) velocity action per live robot towards its goal (zero once there)."""
+        env = self.env
+        positions = env.robot_positions
+        out = {}
+        for agent in env.agents:
+            i = self.agents.index(agent)
+            follower = self.followers[i]
+            if follower.stuck() and self.goal_cells[i] >= 0:
+                self._route(i, positions[i])
+            out[agent] = follower.command(positions[i], env.dt).astype(np.float32)
+        return out
+
+
+class MacroActionEnv(BaseParallelWrapper):
+    """PettingZoo parallel wrapper: each robot's action is a goal (see the module docstring).
+
+    ``MacroActionEnv(acp_env.parallel_env("two_rooms"), period_s=2.0, candidates=8)``;
+    ``gamma_step`` discounts the env rewards inside a macro period (use
+    :attr:`decision_gamma` = ``gamma_step ** k`` between decisions). Other keywords go to
+    :class:`MacroController`.
+    """
+
+    def __init__(self, env: ParallelEnv, gamma_step: float = 1.0, **controller: Any) -> None:
+        super().__init__(env)
+        if not 0.0 < gamma_step <= 1.0:
+            raise ValueError(f"macro gamma_step must be in (0, 1], got {gamma_step}")
+        self.controller = MacroController(env, **controller)
+        self.gamma_step = gamma_step
+        self.decision_gamma = gamma_step**self.controller.steps_per_decision
+        self.observation_spaces = dict.fromkeys(
+            env.possible_agents, self.controller.observation_space
+        )
+        self.action_spaces = dict.fromkeys(env.possible_agents, self.controller.action_space)
+
+    def observation_space(self, agent: AgentID) -> spaces.Space:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: AgentID) -> spaces.Space:
+        return self.action_spaces[agent]
+
+    def reset(
+        self,
+        seed: int | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[dict[AgentID, Any], dict[AgentID, dict[str, Any]]]:
+        _, infos = self.env.reset(seed=seed, options=options)
+        self.controller.reset()
+        self.agents = list(self.env.agents)
+        return self.controller.observe(), infos
+
+    def step(
+        self, actions: Mapping[AgentID, Any]
+    ) -> tuple[
+        dict[AgentID, Any],
+        dict[AgentID, float],
+        dict[AgentID, bool],
+        dict[AgentID, bool],
+        dict[AgentID, dict[str, Any]],
+    ]:
+        live = list(self.env.agents)
+        missing = [a for a in live if a not in actions]
+        if missing or any(a not in live for a in actions):
+            raise ValueError(
+                f"macro step: need one goal index for every live robot {live}, got "
+                f"{sorted(actions)}"
+            )
+        self.controller.decide(actions)
+        totals = dict.fromkeys(live, 0.0)
+        events = {a: dict.fromkeys(EVENT_KEYS, 0) for a in live}
+        detected = dict.fromkeys(live, False)
+        discount = 1.0
+        for j in range(self.controller.steps_per_decision):
+            _, rewards, terms, truncs, infos = self.env.step(self.controller.commands())
+            for a in live:
+                totals[a] += discount * float(rewards[a])
+                for key in EVENT_KEYS:
+                    events[a][key] += int(infos[a].get(key, 0))
+                detected[a] |= bool(infos[a].get("detected", False))
+            discount *= self.gamma_step
+            if any(terms[a] or truncs[a] for a in live):
+                break
+        out_infos = {
+            a: {**infos[a], **events[a], "detected": detected[a], "macro_env_steps": j + 1}
+            for a in live
+        }
+        self.agents = list(self.env.agents)
+        obs = self.controller.observe()
+        if not self.agents:  # the episode ended: the final observation of every robot
+            obs = {a: obs[a] for a in live}
+        return obs, totals, terms, truncs, out_infos
+
+
+class MacroPolicy:
+    """Acts in the plain env with a model trained on :class:`MacroActionEnv`, as in training.
+
+    Every ``k`` env steps (from the episode's first step) it builds the macro observation,
+    asks ``choose(batch)`` for one candidate index per live robot (``batch``: the stacked
+    observations, ``{"goals": (n, K, F), "state": (n, 8)}``) and routes the robots; in between
+    it returns the route follower's commands. ``controller`` holds the macro settings.
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        choose: Callable[[dict[str, NDArray[np.float32]]], Sequence[int] | NDArray[np.int64]],
+        **controller: Any,
+    ) -> None:
+        self.env = env.unwrapped
+        self.choose = choose
+        self.controller = MacroController(env, **controller)
+        self.forward_ms: list[float] = []
+
+    def reset(self, seed: int | None = None) -> None:
+        """New episode; ``seed`` is passed on to ``choose.reset`` if it has one (sampling)."""
+        self.controller.reset()
+        self.forward_ms = []
+        reset = getattr(self.choose, "reset", None)
+        if callable(reset):
+            reset(seed)
+
+    def act(
+        self, observations: dict[str, Any], infos: dict[str, dict[str, Any]]
+    ) -> dict[str, NDArray[np.float32]]:
+        if self.env.steps % self.controller.steps_per_decision == 0:
+            t0 = time.perf_counter()
+            obs = self.controller.observe()
+            live = [a for a in self.env.agents if a in observations]
+            batch = {key: np.stack([obs[a][key] for a in live]) for key in ("goals", "state")}
+            chosen = np.asarray(self.choose(batch)).reshape(-1)
+            self.controller.decide({a: int(chosen[j]) for j, a in enumerate(live)})
+            self.forward_ms.append(1e3 * (time.perf_counter() - t0))
+        commands = self.controller.commands()
+        return {a: commands[a] for a in observations}
+
+    def metrics(self) -> dict[str, Any]:
+        """``mean_policy_ms``/``p95_policy_ms`` per decision (observation + choice)."""
+        times = np.asarray(self.forward_ms)
+        return {
+            "mean_policy_ms": float(times.mean()) if len(times) else float("nan"),
+            "p95_policy_ms": float(np.percentile(times, 95)) if len(times) else float("nan"),
+            "n_decisions": len(times),
+        }
