@@ -8,7 +8,8 @@ stable-baselines3, so a worker process costs what the env costs.
 
 Shapes (n = K·m slots): observations ``{"belief": (n, C, H, W), "state": (n, 8)}`` float32
 (``{"goals": (n, K, F), "state": (n, 8)}`` with macro actions); actions ``(n, 2)`` float32
-(``(n,)`` goal indices with macro actions); rewards ``(n,)`` float32; dones ``(n,)`` bool; infos a list of n dicts.
+(``(n,)`` goal indices with macro actions); rewards ``(n,)`` float32; dones ``(n,)`` bool;
+infos a list of n dicts.
 """
 
 from __future__ import annotations

@@ -236,9 +236,9 @@ class Evaluator:
                 self.best = value
                 if self.on_best is not None:
                     self.on_best(num_timesteps)
-        for mode, means in self.results.items():
+        for name, means in self.results.items():
             for key, value in means.items():
-                logger.record(f"{LOG_PREFIX[mode]}/{key}", value)
+                logger.record(f"{LOG_PREFIX[name]}/{key}", value)
         if self.reference is not None:
             for key, value in summarize(self.reference).items():
                 logger.record(f"eval_reference/{key}", value)

@@ -149,7 +149,8 @@ class MacroGrid:
     def mass(self, cells: NDArray[np.int64], weights: FloatArray) -> FloatArray:
         """(G,) summed ``weights`` per goal cell (``cells`` from :meth:`cell_of`; -1 ignored)."""
         ok = cells >= 0
-        return np.bincount(cells[ok], weights=weights[ok], minlength=self.n_goals)
+        out: FloatArray = np.bincount(cells[ok], weights=weights[ok], minlength=self.n_goals)
+        return out
 
     def route_lengths(self, start: FloatArray) -> FloatArray:
         """(G,) route length [m] from ``start`` (2,) to every goal point (inf: unreachable)."""
@@ -385,8 +386,9 @@ class MacroActionEnv(BaseParallelWrapper):
         totals = dict.fromkeys(live, 0.0)
         events = {a: dict.fromkeys(EVENT_KEYS, 0) for a in live}
         detected = dict.fromkeys(live, False)
-        discount = 1.0
-        for j in range(self.controller.steps_per_decision):
+        discount, n_steps = 1.0, 0
+        while n_steps < self.controller.steps_per_decision:
+            n_steps += 1
             _, rewards, terms, truncs, infos = self.env.step(self.controller.commands())
             for a in live:
                 totals[a] += discount * float(rewards[a])
@@ -397,7 +399,7 @@ class MacroActionEnv(BaseParallelWrapper):
             if any(terms[a] or truncs[a] for a in live):
                 break
         out_infos = {
-            a: {**infos[a], **events[a], "detected": detected[a], "macro_env_steps": j + 1}
+            a: {**infos[a], **events[a], "detected": detected[a], "macro_env_steps": n_steps}
             for a in live
         }
         self.agents = list(self.env.agents)

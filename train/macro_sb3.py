@@ -89,11 +89,11 @@ def make_macro_sb3_policy(
     policy = MacroPolicy(
         env, ModelChooser(model, deterministic, seed, normalizer, torch_threads), **settings
     )
-    expected = model.observation_space["goals"].shape
-    got = policy.controller.observation_space["goals"].shape
-    if tuple(expected) != tuple(got):
+    expected = tuple(model.observation_space["goals"].shape or ())
+    got = tuple(policy.controller.observation_space["goals"].shape or ())
+    if expected != got:
         raise ValueError(
-            f"the model expects goal observations of shape {tuple(expected)}, this env gives "
-            f"{tuple(got)}: evaluate on the scenario (map, macro cell) it was trained on"
+            f"the model expects goal observations of shape {expected}, this env gives "
+            f"{got}: evaluate on the scenario (map, macro cell) it was trained on"
         )
     return policy

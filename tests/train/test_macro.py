@@ -50,7 +50,9 @@ def test_goal_grid_of_two_rooms_covers_the_large_room_only() -> None:
 
 @settings(max_examples=40, deadline=None)
 @given(x=st.floats(0.35, 5.65), y=st.floats(0.35, 2.65))
-def test_every_free_point_lies_in_its_goal_cell(small_floorplan: FloorPlan, x: float, y: float) -> None:
+def test_every_free_point_lies_in_its_goal_cell(
+    small_floorplan: FloorPlan, x: float, y: float
+) -> None:
     grid = MacroGrid(small_floorplan, radius=0.3, cell=1.0)
     g = int(grid.cell_of(np.array([[x, y]]))[0])
     assert g >= 0
@@ -72,8 +74,9 @@ def test_macro_env_passes_pettingzoo_api_and_seed_tests() -> None:
 def test_spaces_and_observation_ranges() -> None:
     env = MacroActionEnv(_env(), period_s=2.0, candidates=6)
     obs, _ = env.reset(seed=1)
-    space = env.observation_space("robot_0")
-    assert space["goals"].shape == (6, N_FEATURES) and env.action_space("robot_0").n == 6
+    space: Any = env.observation_space("robot_0")
+    action_space: Any = env.action_space("robot_0")
+    assert space["goals"].shape == (6, N_FEATURES) and action_space.n == 6
     for o in obs.values():
         assert space.contains(o)
     # candidate 0 is the robot's best-scored cell: some allocated mass, and sorted scores
@@ -108,7 +111,8 @@ def test_macro_reward_is_the_discounted_sum_of_the_env_rewards_and_ends_mid_peri
     _, rewards, terms, truncs, infos = env.step(dict.fromkeys(env.agents, 0))
     assert len(rec.rewards) == 10 and infos["robot_0"]["macro_env_steps"] == 10
     expected = sum(0.9**j * r for j, r in enumerate(rec.rewards))
-    assert rewards["robot_0"] == pytest.approx(expected) and rewards["robot_1"] == rewards["robot_0"]
+    assert rewards["robot_0"] == pytest.approx(expected)
+    assert rewards["robot_1"] == rewards["robot_0"]
     assert not truncs["robot_0"] and env.decision_gamma == pytest.approx(0.9**10)
     rec.rewards.clear()
     obs, rewards, terms, truncs, infos = env.step(dict.fromkeys(env.agents, 1))
@@ -135,7 +139,7 @@ class _InfoRecorder(BaseParallelWrapper):
 
 
 def test_contact_events_are_summed_over_the_period(small_scenario: ScenarioConfig) -> None:
-    rec = _InfoRecorder(acp_env.parallel_env(small_scenario, **{"robots.count": 4}))
+    rec = _InfoRecorder(acp_env.parallel_env(small_scenario, overrides={"robots.count": 4}))
     env = MacroActionEnv(rec, period_s=2.0, cell=1.0, candidates=None)
     env.reset(seed=0)
     summed = {"collisions_robot_robot": 0, "collisions_robot_wall": 0}
@@ -199,7 +203,7 @@ def test_vec_env_of_macro_copies_is_an_sb3_vec_env(small_scenario: ScenarioConfi
     macro = {"period_s": 1.0, "cell": 1.0, "candidates": 5, "gamma_step": 0.99}
     venv = VecCheckNan(SharedPolicyVecEnv(TeamSpec(small_scenario, macro=macro), 2))
     venv.seed(4)
-    obs = venv.reset()
+    obs: Any = venv.reset()
     assert obs["goals"].shape == (4, 5, N_FEATURES) and obs["state"].shape == (4, 8)
     for _ in range(3):
         obs, rewards, dones, infos = venv.step(np.array([0, 1, 2, 4]))
@@ -241,7 +245,7 @@ def test_macro_training_run_evaluates_both_modes_and_acts_as_the_sb3_method(
     assert methods.count("sb3") == methods.count("sb3_sampled") == 2 * 2  # at 64 and at the end
     assert (tmp_path / "run" / "best" / "model.zip").is_file()
 
-    env = acp_env.parallel_env(small_scenario, **{"episode.max_time": 20.0})
+    env = acp_env.parallel_env(small_scenario, overrides={"episode.max_time": 20.0})
     policy = make_sb3_policy(env, model=result.model_path)
     assert isinstance(policy, MacroPolicy)
     first = run_episode(env, policy, seed=7).metrics
@@ -258,7 +262,7 @@ def test_model_chooser_samples_from_the_policy_distribution(
 ) -> None:
     result = train(load_train_config(_tiny_macro(small_scenario, tmp_path)), tmp_path / "c")
     policy = make_sb3_policy(acp_env.parallel_env(small_scenario), model=result.model_path)
-    chooser = policy.choose
+    chooser = getattr(policy, "choose", None)
     assert isinstance(chooser, ModelChooser)
     env = MacroActionEnv(acp_env.parallel_env(small_scenario), period_s=1.0, cell=1.0, candidates=4)
     obs, _ = env.reset(seed=0)
@@ -279,7 +283,7 @@ def test_macro_config_errors_name_the_field(small_scenario: ScenarioConfig, tmp_
     from train.config import TrainConfigError
 
     raw = _tiny_macro(small_scenario, tmp_path)
-    with pytest.raises(TrainConfigError, match="macro.period_s must be a multiple"):
+    with pytest.raises(TrainConfigError, match=r"macro\.period_s must be a multiple"):
         load_train_config(raw, {"env.macro.period_s": 0.3})
     with pytest.raises(TrainConfigError, match="scripted robots"):
         load_train_config(raw, {"env.controlled": ["robot_0"]})
