@@ -149,8 +149,8 @@ class MacroGrid:
     def mass(self, cells: NDArray[np.int64], weights: FloatArray) -> FloatArray:
         """(G,) summed ``weights`` per goal cell (``cells`` from :meth:`cell_of`; -1 ignored)."""
         ok = cells >= 0
-        out: FloatArray = np.bincount(cells[ok], weights=weights[ok], minlength=self.n_goals)
-        return out
+        summed = np.bincount(cells[ok], weights=weights[ok], minlength=self.n_goals)
+        return summed.astype(np.float64)
 
     def route_lengths(self, start: FloatArray) -> FloatArray:
         """(G,) route length [m] from ``start`` (2,) to every goal point (inf: unreachable)."""
