@@ -16,6 +16,8 @@ instead of 3,000, and no robot is ever half-way through a decision when the othe
                        observation below, rewards summed over the macro period
 ``MacroPolicy``        an :class:`acp_env.policies.Policy` acting with a model trained on
                        :class:`MacroActionEnv` in the plain env, step for step as in training
+``macro_greedy``       the evaluation method of the untrained rule "always the top-ranked
+                       candidate" (:func:`make_macro_greedy`): what a learner starts to beat
 =====================  ====================================================================
 
 **Action** (per robot): ``Discrete(K)``, the index of one of the robot's K candidate goals.
@@ -79,6 +81,7 @@ __all__ = [
     "MacroController",
     "MacroGrid",
     "MacroPolicy",
+    "make_macro_greedy",
 ]
 
 AgentID = str
@@ -315,12 +318,14 @@ class MacroController:
         path = self.grid.routes.route(start, goal)
         self.followers[i].set_path(np.vstack([path[1:], goal]) if len(path) > 1 else path)
 
-    def commands(self) -> dict[AgentID, NDArray[np.float32]]:
-        """(2,) velocity action per live robot towards its goal (zero once there)."""
+    def commands(
+        self, agents: Sequence[AgentID] | None = None
+    ) -> dict[AgentID, NDArray[np.float32]]:
+        """(2,) velocity action per live robot (or of ``agents``) to its goal (0 once there)."""
         env = self.env
         positions = env.robot_positions
         out = {}
-        for agent in env.agents:
+        for agent in env.agents if agents is None else agents:
             i = self.agents.index(agent)
             follower = self.followers[i]
             if follower.stuck() and self.goal_cells[i] >= 0:
@@ -413,49 +418,107 @@ class MacroPolicy:
     """Acts in the plain env with a model trained on :class:`MacroActionEnv`, as in training.
 
     Every ``k`` env steps (from the episode's first step) it builds the macro observation,
-    asks ``choose(batch)`` for one candidate index per live robot (``batch``: the stacked
-    observations, ``{"goals": (n, K, F), "state": (n, 8)}``) and routes the robots; in between
-    it returns the route follower's commands. ``controller`` holds the macro settings.
+    asks ``choose(batch)`` for one candidate index per live controlled robot (``batch``: the
+    stacked observations, ``{"goals": (n, K, F), "state": (n, 8)}``) and routes the robots; in
+    between it returns the route follower's commands. ``controller`` holds the macro settings.
+
+    **Mixed teams.** With ``controlled`` (default: every robot), the other robots are driven by
+    the scripted policy ``teammates`` (``teammate_options``; seeded by ``reset``); a scripted
+    robot's current goal, for feature 4 of the learners' observation, is the end of its path.
     """
 
     def __init__(
         self,
         env: Any,
         choose: Callable[[dict[str, NDArray[np.float32]]], Sequence[int] | NDArray[np.int64]],
+        *,
+        controlled: Sequence[AgentID] | None = None,
+        teammates: str = "pf_dwaa",
+        teammate_options: Mapping[str, Any] | None = None,
+        seed: int | None = None,
         **controller: Any,
     ) -> None:
         self.env = env.unwrapped
         self.choose = choose
         self.controller = MacroController(env, **controller)
+        robots = list(self.env.possible_agents)
+        self.controlled = list(robots if controlled is None else controlled)
+        unknown = [a for a in self.controlled if a not in robots]
+        if unknown or not self.controlled:
+            raise ValueError(f"controlled: give robots of {robots}, got {controlled}")
+        self.scripted = [a for a in robots if a not in self.controlled]
+        self.teammate: Any = None
+        if self.scripted:
+            from acp_env.policies import make_policy
+
+            self.teammate = make_policy(teammates, env, seed=seed, **dict(teammate_options or {}))
         self.forward_ms: list[float] = []
 
     def reset(self, seed: int | None = None) -> None:
-        """New episode; ``seed`` is passed on to ``choose.reset`` if it has one (sampling)."""
+        """New episode; ``seed`` goes to ``choose.reset`` (sampling) and the teammates."""
         self.controller.reset()
         self.forward_ms = []
         reset = getattr(self.choose, "reset", None)
         if callable(reset):
             reset(seed)
+        if self.teammate is not None:
+            self.teammate.reset(seed=seed)
 
     def act(
         self, observations: dict[str, Any], infos: dict[str, dict[str, Any]]
     ) -> dict[str, NDArray[np.float32]]:
-        if self.env.steps % self.controller.steps_per_decision == 0:
+        actions: dict[str, NDArray[np.float32]] = {}
+        others = [a for a in observations if a in self.scripted]
+        if others:
+            actions.update(self.teammate.act({a: observations[a] for a in others}, infos))
+            self._note_teammate_goals(others)
+        live = [a for a in self.env.agents if a in observations and a in self.controlled]
+        if live and self.env.steps % self.controller.steps_per_decision == 0:
             t0 = time.perf_counter()
             obs = self.controller.observe()
-            live = [a for a in self.env.agents if a in observations]
             batch = {key: np.stack([obs[a][key] for a in live]) for key in ("goals", "state")}
             chosen = np.asarray(self.choose(batch)).reshape(-1)
             self.controller.decide({a: int(chosen[j]) for j, a in enumerate(live)})
             self.forward_ms.append(1e3 * (time.perf_counter() - t0))
-        commands = self.controller.commands()
-        return {a: commands[a] for a in observations}
+        actions.update(self.controller.commands(live))
+        return actions
+
+    def _note_teammate_goals(self, agents: Sequence[AgentID]) -> None:
+        paths = getattr(self.teammate, "paths", {})
+        for a in agents:
+            path = paths.get(a)
+            if path is not None and len(path):
+                i = self.controller.agents.index(a)
+                self.controller.goal_cells[i] = self.controller.grid.cell_of(path[-1:])[0]
 
     def metrics(self) -> dict[str, Any]:
-        """``mean_policy_ms``/``p95_policy_ms`` per decision (observation + choice)."""
+        """``mean_policy_ms``/``p95_policy_ms`` per decision (observation + choice), then the
+        teammates' metrics."""
         times = np.asarray(self.forward_ms)
-        return {
+        out: dict[str, Any] = {
             "mean_policy_ms": float(times.mean()) if len(times) else float("nan"),
             "p95_policy_ms": float(np.percentile(times, 95)) if len(times) else float("nan"),
             "n_decisions": len(times),
         }
+        teammate_metrics = getattr(self.teammate, "metrics", None)
+        if callable(teammate_metrics):
+            out.update(teammate_metrics())
+        return out
+
+
+def _top_candidate(batch: dict[str, NDArray[np.float32]]) -> NDArray[np.int64]:
+    """Candidate 0 for every robot: the best-scored cell of its own ranking."""
+    return np.zeros(len(batch["state"]), dtype=np.int64)
+
+
+def make_macro_greedy(env: Any, seed: int | None = None, **controller: Any) -> MacroPolicy:
+    """Method ``macro_greedy``: every robot always takes its top-ranked candidate goal.
+
+    With the default ranking (the robot's DWAA share of the belief in a cell over
+    ``1 + route length / distance_scale``) this is a greedy allocated search on the macro grid:
+    the baseline a policy learned on :class:`MacroActionEnv` with ranked candidates must beat.
+    ``controller``: the :class:`MacroController` keywords (``candidates`` must not be None).
+    """
+    if controller.get("candidates", 8) is None:
+        raise ValueError("macro_greedy needs ranked candidates (candidates: an integer)")
+    return MacroPolicy(env, _top_candidate, **controller)

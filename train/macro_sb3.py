@@ -8,7 +8,7 @@ as the training wrapper did and routes each robot to the goal the model chose.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -83,11 +83,21 @@ def make_macro_sb3_policy(
     seed: int | None = None,
     normalizer: Any = None,
     torch_threads: int | None = 1,
+    controlled: Sequence[str] | None = None,
+    teammates: str = "pf_dwaa",
+    teammate_options: Mapping[str, Any] | None = None,
 ) -> MacroPolicy:
-    """The macro policy of ``model`` (loaded SB3) with the ``macro`` settings of its training."""
+    """The macro policy of ``model`` (loaded SB3) with the ``macro`` settings of its training;
+    ``controlled``/``teammates``: the model drives only some robots (:class:`MacroPolicy`)."""
     settings = {k: macro[k] for k in MACRO_KEYS if k in macro}
     policy = MacroPolicy(
-        env, ModelChooser(model, deterministic, seed, normalizer, torch_threads), **settings
+        env,
+        ModelChooser(model, deterministic, seed, normalizer, torch_threads),
+        controlled=controlled,
+        teammates=teammates,
+        teammate_options=teammate_options,
+        seed=seed,
+        **settings,
     )
     expected = tuple(model.observation_space["goals"].shape or ())
     got = tuple(policy.controller.observation_space["goals"].shape or ())

@@ -299,5 +299,8 @@ def make_sb3_policy(env: Any, model: str | Path | None = None, **options: Any) -
             seed=settings.get("seed"),
             normalizer=normalizer,
             torch_threads=settings.get("torch_threads", 1),
+            controlled=settings.get("controlled"),
+            teammates=settings.get("teammates", "pf_dwaa"),
+            teammate_options=settings.get("teammate_options"),
         )
     return SB3Policy(env, loaded, normalizer=normalizer, **settings)

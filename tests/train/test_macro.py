@@ -289,3 +289,43 @@ def test_macro_config_errors_name_the_field(small_scenario: ScenarioConfig, tmp_
         load_train_config(raw, {"env.controlled": ["robot_0"]})
     with pytest.raises(TrainConfigError, match="best_mode"):
         load_train_config(raw, {"eval.modes": ["sampled"]})
+
+
+def test_macro_greedy_method_takes_the_top_candidate() -> None:
+    from acp_env.policies import available_policies, make_policy
+
+    assert "macro_greedy" in available_policies()
+    env = _env(**{"episode.max_time": 20.0})
+    greedy = make_policy("macro_greedy", env, candidates=4)
+    result = run_episode(env, greedy, seed=5).metrics
+    rule = MacroPolicy(env, lambda b: np.zeros(len(b["state"]), int), candidates=4)
+    assert (
+        run_episode(env, rule, seed=5).metrics["final_accessible_mass"]
+        == (result["final_accessible_mass"])
+    )
+    assert result["n_decisions"] == 10
+    with pytest.raises(ValueError, match="ranked candidates"):
+        make_policy("macro_greedy", env, candidates=None)
+
+
+def test_mixed_team_macro_robot_beside_scripted_teammates() -> None:
+    env = _env(**{"episode.max_time": 20.0})
+    rule = MacroPolicy(
+        env,
+        _greedy_rule,
+        controlled=["robot_0"],
+        teammates="pf_dwaa",
+        teammate_options={"reachable_only": True},
+        candidates=8,
+    )
+    obs, infos = env.reset(seed=4)
+    rule.reset(seed=4)
+    actions = rule.act(obs, infos)
+    assert set(actions) == set(env.agents)
+    # the scripted robots' goals (their paths' ends) are in the learner's observation
+    assert np.all(rule.controller.goal_cells[1:] >= 0)
+    first = run_episode(env, rule, seed=9).metrics
+    assert first["n_decisions"] == 10 and "mean_plan_ms" in first  # the teammates' metrics
+    assert run_episode(env, rule, seed=9).metrics["team_return"] == first["team_return"]
+    with pytest.raises(ValueError, match="controlled"):
+        MacroPolicy(env, _greedy_rule, controlled=["robot_9"])
