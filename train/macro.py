@@ -481,6 +481,18 @@ class MacroPolicy:
             self.controller.decide({a: int(chosen[j]) for j, a in enumerate(live)})
             self.forward_ms.append(1e3 * (time.perf_counter() - t0))
         actions.update(self.controller.commands(live))
+        if self.env.render_mode is not None:  # draw the learners' routes to their goals
+            positions = self.env.robot_positions
+            paths = {}
+            for a in live:
+                i = self.controller.agents.index(a)
+                left = self.controller.followers[i].remaining
+                if left:
+                    paths[a] = np.vstack([positions[i], self.controller.followers[i].path[-left:]])
+            if self.teammate is None:
+                self.env.annotate(paths=paths)
+            else:  # the scripted teammates annotate their own paths; add the learners'
+                self.env.annotate(paths={**self.env.annotations.get("paths", {}), **paths})
         return actions
 
     def _note_teammate_goals(self, agents: Sequence[AgentID]) -> None:
