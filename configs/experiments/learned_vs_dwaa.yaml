@@ -8,7 +8,6 @@
 #   pf_dwaa            the paper's planner with this branch's defaults (as printed: every particle)
 #   pf_dwaa_reachable  the same allocating and planning on the particles robots can reach
 #   lawnmower          boustrophedon sweep of fixed equal-area regions
-#   mixed_1_learned    robot_0 by the learned policy, robots 1-3 by pf_dwaa_reachable
 # Run from the repository root (the model path is relative):
 #   acp eval configs/experiments/learned_vs_dwaa.yaml --out runs/learned_vs_dwaa --workers 1
 name: learned_vs_dwaa
@@ -16,12 +15,11 @@ description: "two_rooms: macro-action PPO team vs PF-DWAA (default, reachable_on
 scenarios:
   - {name: two_rooms}
 methods:
-  - {name: pf_dwaa, label: pf_dwaa}
-  - {name: pf_dwaa, label: pf_dwaa_reachable, reachable_only: true}
-  - {name: lawnmower, label: lawnmower}
   - {name: sb3, label: learned, model: models/macro_two_rooms}
-  - {name: sb3, label: learned_sampled, model: models/macro_two_rooms, deterministic: false}
   - {name: macro_greedy, label: macro_greedy}
-  - {name: sb3, label: mixed_1_learned, model: models/macro_two_rooms, controlled: [robot_0], teammates: pf_dwaa, teammate_options: {reachable_only: true}}
+  - {name: sb3, label: learned_sampled, model: models/macro_two_rooms, deterministic: false}
+  - {name: lawnmower, label: lawnmower}
+  - {name: pf_dwaa, label: pf_dwaa_reachable, reachable_only: true}
+  - {name: pf_dwaa, label: pf_dwaa}
 seeds: [2000000, 2000001, 2000002, 2000003, 2000004, 2000005, 2000006, 2000007, 2000008, 2000009, 2000010, 2000011, 2000012, 2000013, 2000014, 2000015, 2000016, 2000017, 2000018, 2000019]
 episode: {mode: clear, max_time: 600.0}
