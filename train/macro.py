@@ -453,11 +453,13 @@ class MacroPolicy:
 
             self.teammate = make_policy(teammates, env, seed=seed, **dict(teammate_options or {}))
         self.forward_ms: list[float] = []
+        self._choices = self._top_choices = 0
 
     def reset(self, seed: int | None = None) -> None:
         """New episode; ``seed`` goes to ``choose.reset`` (sampling) and the teammates."""
         self.controller.reset()
         self.forward_ms = []
+        self._choices = self._top_choices = 0
         reset = getattr(self.choose, "reset", None)
         if callable(reset):
             reset(seed)
@@ -480,6 +482,8 @@ class MacroPolicy:
             chosen = np.asarray(self.choose(batch)).reshape(-1)
             self.controller.decide({a: int(chosen[j]) for j, a in enumerate(live)})
             self.forward_ms.append(1e3 * (time.perf_counter() - t0))
+            self._choices += len(chosen)
+            self._top_choices += int(np.sum(chosen == 0))
         actions.update(self.controller.commands(live))
         if self.env.render_mode is not None:  # draw the learners' routes to their goals
             positions = self.env.robot_positions
@@ -504,13 +508,15 @@ class MacroPolicy:
                 self.controller.goal_cells[i] = self.controller.grid.cell_of(path[-1:])[0]
 
     def metrics(self) -> dict[str, Any]:
-        """``mean_policy_ms``/``p95_policy_ms`` per decision (observation + choice), then the
-        teammates' metrics."""
+        """``mean_policy_ms``/``p95_policy_ms`` per decision (observation + choice),
+        ``n_decisions``, ``top_candidate_frac``, then the teammates' metrics."""
         times = np.asarray(self.forward_ms)
         out: dict[str, Any] = {
             "mean_policy_ms": float(times.mean()) if len(times) else float("nan"),
             "p95_policy_ms": float(np.percentile(times, 95)) if len(times) else float("nan"),
             "n_decisions": len(times),
+            # robot decisions that took candidate 0 (with ranked candidates: the top-ranked goal)
+            "top_candidate_frac": self._top_choices / self._choices if self._choices else None,
         }
         teammate_metrics = getattr(self.teammate, "metrics", None)
         if callable(teammate_metrics):

@@ -303,7 +303,7 @@ def test_macro_greedy_method_takes_the_top_candidate() -> None:
         run_episode(env, rule, seed=5).metrics["final_accessible_mass"]
         == (result["final_accessible_mass"])
     )
-    assert result["n_decisions"] == 10
+    assert result["n_decisions"] == 10 and result["top_candidate_frac"] == 1.0
     with pytest.raises(ValueError, match="ranked candidates"):
         make_policy("macro_greedy", env, candidates=None)
 
