@@ -329,3 +329,25 @@ def test_mixed_team_macro_robot_beside_scripted_teammates() -> None:
     assert run_episode(env, rule, seed=9).metrics["team_return"] == first["team_return"]
     with pytest.raises(ValueError, match="controlled"):
         MacroPolicy(env, _greedy_rule, controlled=["robot_9"])
+
+
+@pytest.mark.parametrize(
+    ("name", "term"), [("no_time", "reward.time"), ("no_contact", "reward.collision")]
+)
+def test_reward_ablations_remove_one_term_on_the_main_runs_schedule(name: str, term: str) -> None:
+    from acp_env.config import config_dir
+
+    main = load_train_config(config_dir() / "train" / "macro_two_rooms.yaml")
+    ablation = load_train_config(config_dir() / "train" / "ablations" / f"{name}.yaml")
+    changed = {
+        k for k in main.env.overrides if main.env.overrides[k] != ablation.env.overrides.get(k)
+    }
+    assert changed == {term} and ablation.env.overrides[term] == 0.0
+    assert ablation.env.macro == main.env.macro and ablation.policy == main.policy
+    assert ablation.seed == main.seed and ablation.env.copies == main.env.copies
+    # the learning rate at each of the ablation's steps is the main run's at the same step
+    a, m = ablation.hyperparameters, main.hyperparameters
+    fraction = ablation.total_steps / main.total_steps
+    expected_end = m.learning_rate + fraction * (m.learning_rate_end - m.learning_rate)
+    assert a.learning_rate == m.learning_rate
+    assert a.learning_rate_end == pytest.approx(expected_end, rel=1e-4)
