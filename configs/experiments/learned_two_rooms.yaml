@@ -8,10 +8,12 @@
 # To evaluate a model of your own, copy this file and point `model:` at it (runs/ppo/best or
 # runs/ppo/model.zip). The PPO policy acts with its mean action (`ppo`) and, seeded per episode,
 # by sampling from its action distribution as in training (`ppo_sampled`).
+# The model was trained on two_rooms before it moved to the authors' geometry (issue 10); that
+# layout is now two_rooms_end, whose raster shape (18 x 86) the model expects.
 name: learned_two_rooms
-description: "two_rooms: PPO (shared policy) vs random, lawnmower, pf_nodwaa, pf_dwaa, 20 held-out seeds"
+description: "two_rooms_end: PPO (shared policy) vs random, lawnmower, pf_nodwaa, pf_dwaa, 20 held-out seeds"
 scenarios:
-  - {name: two_rooms}
+  - {name: two_rooms_end}   # the geometry the model was trained on (two_rooms before issue 10)
 methods:
   - {name: sb3, label: ppo, model: models/ppo_two_rooms}
   - {name: sb3, label: ppo_sampled, model: models/ppo_two_rooms, deterministic: false}

@@ -27,8 +27,9 @@ def test_the_shipped_model_is_small_and_described() -> None:
     assert info["train_config"] == "ppo_two_rooms" and info["normalizer"] is None
 
 
-def test_the_shipped_model_acts_in_two_rooms() -> None:
-    env = acp_env.parallel_env("two_rooms", **{"episode.max_time": 10.0})
+def test_the_shipped_model_acts_in_two_rooms_end() -> None:
+    # trained before two_rooms moved to the authors' map: its raster is two_rooms_end's
+    env = acp_env.parallel_env("two_rooms_end", **{"episode.max_time": 10.0})
     policy = make_policy("sb3", env, model=str(SHIPPED))
     obs, infos = env.reset(seed=2_000_000)
     policy.reset(seed=2_000_000)
