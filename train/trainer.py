@@ -10,8 +10,8 @@ folder::
     OUT/eval.csv                         one row per evaluation episode (learned and reference)
     OUT/checkpoints/step_<N>/            model.zip, vecnormalize.pkl, policy.json every
                                          checkpoint.every agent-steps
-    OUT/best/                            the same three files for the evaluation with the best
-                                         mean team return so far (eval.save_best)
+    OUT/best/                            the same three files for the best evaluation so far
+                                         by eval.best_metric (default: clearing; eval.save_best)
     OUT/model.zip, vecnormalize.pkl, policy.json   the final model
 
 Determinism: SB3 is seeded through its ``seed`` argument (which also seeds env copy k with
