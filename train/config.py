@@ -241,6 +241,22 @@ class EvalConfig(_Frozen):
     )
     best_mode: Literal["mean", "sampled"] = "mean"  # the mode whose result picks best/
 
+    @model_validator(mode="before")
+    @classmethod
+    def _deterministic(cls, data: Any) -> Any:
+        """The former ``deterministic: true|false`` (one mode) still reads, as that mode."""
+        if isinstance(data, Mapping) and "deterministic" in data:
+            data = dict(data)
+            deterministic = data.pop("deterministic")
+            if "modes" in data:
+                raise ValueError("give modes or the former deterministic, not both")
+            if not isinstance(deterministic, bool):
+                raise ValueError(f"deterministic must be true or false, got {deterministic!r}")
+            mode = "mean" if deterministic else "sampled"
+            data["modes"] = [mode]
+            data.setdefault("best_mode", mode)
+        return data
+
     @model_validator(mode="after")
     def _check(self) -> EvalConfig:
         if not self.modes or len(set(self.modes)) < len(self.modes):

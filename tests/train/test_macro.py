@@ -351,3 +351,17 @@ def test_reward_ablations_remove_one_term_on_the_main_runs_schedule(name: str, t
     expected_end = m.learning_rate + fraction * (m.learning_rate_end - m.learning_rate)
     assert a.learning_rate == m.learning_rate
     assert a.learning_rate_end == pytest.approx(expected_end, rel=1e-4)
+
+
+def test_eval_modes_and_the_former_deterministic_flag(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    raw = _tiny_macro(small_scenario, tmp_path)
+    assert load_train_config(raw).eval.modes == ("mean", "sampled")
+    sampled = load_train_config(raw, {"eval.deterministic": False}).eval
+    assert sampled.modes == ("sampled",) and sampled.best_mode == "sampled"
+    assert load_train_config(raw, {"eval.deterministic": True}).eval.modes == ("mean",)
+    from train.config import TrainConfigError
+
+    with pytest.raises(TrainConfigError, match="not both"):
+        load_train_config(raw, {"eval.deterministic": True, "eval.modes": ["mean"]})
