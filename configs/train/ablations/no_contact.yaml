@@ -1,6 +1,6 @@
 # Reward ablation (issue 14): configs/train/macro_two_rooms.yaml without the contact term, for the main
 # run's first 40,960 decisions (a small budget), evaluated at the end on the same 5 held-out
-# seeds. README.md, 'Learned team vs PF-DWAA', has the table.
+# seeds. README.md, "A learned team that beats PF-DWAA", has the table.
 # Macro-action PPO on the paper's two_rooms (V-A, the authors' geometry), issue 14: every 2 s each
 # of the four robots picks one of its 8 best-scored goal cells (2 m cells of the large room,
 # ranked by its DWAA share of the belief over the route length; train/macro.py) and the grid
