@@ -365,3 +365,13 @@ def test_eval_modes_and_the_former_deterministic_flag(
 
     with pytest.raises(TrainConfigError, match="not both"):
         load_train_config(raw, {"eval.deterministic": True, "eval.modes": ["mean"]})
+
+
+def test_action_space_ablation_only_unranks_the_candidates() -> None:
+    from acp_env.config import config_dir
+
+    main = load_train_config(config_dir() / "train" / "macro_two_rooms.yaml")
+    grid = load_train_config(config_dir() / "train" / "ablations" / "grid.yaml")
+    assert grid.env.macro is not None and main.env.macro is not None
+    assert grid.env.macro.candidates is None and main.env.macro.candidates == 8
+    assert grid.env.overrides == main.env.overrides and grid.policy == main.policy
