@@ -376,7 +376,34 @@ def make_sb3_policy(env: Any, model: str | Path | None = None, **options: Any) -
             )
         check_pickle(normalizer_file)
     loaded = load_model(zip_path, algorithm, device)
+    if info.get("macro"):  # trained on goal actions (train.macro)
+        from train.macro_sb3 import make_macro_sb3_policy
+
+        return make_macro_sb3_policy(  # type: ignore[return-value]
+            env,
+            loaded,
+            info["macro"],
+            deterministic=settings.get("deterministic", True),
+            seed=settings.get("seed"),
+            normalizer=_unpickle_normalizer(normalizer_file),
+            torch_threads=settings.get("torch_threads", 1),
+            controlled=settings.get("controlled"),
+            teammates=settings.get("teammates", "pf_dwaa"),
+            teammate_options=settings.get("teammate_options"),
+        )
     return SB3Policy(env, loaded, normalizer_file=normalizer_file, **settings)
+
+
+def _unpickle_normalizer(path: Path | None) -> Any:
+    """The ``VecNormalize`` saved at ``path`` (None without one), ready to apply: trusted code."""
+    if path is None:
+        return None
+    with path.open("rb") as f:
+        normalizer = pickle.load(
+            f
+        )  # SB3's own format (VecNormalize.save); model folders are trusted
+    normalizer.training = False
+    return normalizer
 
 
 def _policy_info(path: Path) -> dict[str, Any]:

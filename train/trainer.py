@@ -10,8 +10,8 @@ folder::
     OUT/eval.csv                         one row per evaluation episode (learned and reference)
     OUT/checkpoints/step_<N>/            model.zip, vecnormalize.pkl, policy.json every
                                          checkpoint.every agent-steps
-    OUT/best/                            the same three files for the evaluation with the best
-                                         mean team return so far (eval.save_best)
+    OUT/best/                            the same three files for the best evaluation so far
+                                         by eval.best_metric (default: clearing; eval.save_best)
     OUT/model.zip, vecnormalize.pkl, policy.json   the final model
 
 Determinism: SB3 is seeded through its ``seed`` argument (which also seeds env copy k with
@@ -103,6 +103,7 @@ def make_vec_env(config: TrainConfig) -> VecEnv:
         env.teammate_options,
         env.allocation_channel,
         env.allocation_variant,
+        macro=config.macro_options(),
     )
     venv: VecEnv = (
         SubprocSharedPolicyVecEnv(spec, env.copies, env.workers)
@@ -192,6 +193,7 @@ def _write_model(model: BaseAlgorithm, config: TrainConfig, folder: Path) -> Non
         scenario_overrides=env.overrides,
         train_config=config.name,
         train_seed=config.seed,
+        macro=config.macro_options(),
     )
 
 

@@ -44,6 +44,7 @@ __all__ = [
     "AllocationRaster",
     "MixedTeamEnv",
     "SingleRobotEnv",
+    "episode_metrics",
     "make_team_env",
     "with_episode_metrics",
 ]
@@ -65,6 +66,14 @@ def with_episode_metrics(info: Mapping[str, Any], env: Any, done: bool) -> dict[
     if done:
         info[EPISODE_METRICS_KEY] = env.unwrapped.episode_metrics()
     return info
+
+
+def episode_metrics(info: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The end-of-episode metrics added to ``info`` by :func:`with_episode_metrics`, or None."""
+    value = info.get(EPISODE_METRICS_KEY)
+    if isinstance(value, Mapping) and "completion_time_s" in value:
+        return dict(value)
+    return None
 
 
 class MixedTeamEnv(BaseParallelWrapper):
@@ -275,14 +284,22 @@ def make_team_env(
     allocation_variant: Literal["paper", "consistent"] = "consistent",
     render_mode: str | None = None,
     overrides: Mapping[str, Any] | None = None,
+    macro: Mapping[str, Any] | None = None,
 ) -> ParallelEnv:
-    """The env a learner sees: ``acp_env`` → :class:`MixedTeamEnv` → :class:`AllocationChannel`.
+    """The env a learner sees: ``acp_env`` → :class:`MixedTeamEnv` → :class:`AllocationChannel`,
+    or ``acp_env`` → :class:`train.macro.MacroActionEnv` (keywords ``macro``) for goal actions.
 
     Each layer is added only when asked for (no scripted robots: no :class:`MixedTeamEnv`).
     """
     env: ParallelEnv = acp_env.parallel_env(
         scenario, render_mode=render_mode, **dict(overrides or {})
     )
+    if macro is not None:
+        if scripted or allocation_channel:
+            raise ValueError("macro actions do not combine with scripted robots or the raster")
+        from train.macro import MacroActionEnv
+
+        return MacroActionEnv(env, **dict(macro))
     if scripted:
         env = MixedTeamEnv(env, scripted, teammates, teammate_options)
     if allocation_channel:

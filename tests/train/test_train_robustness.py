@@ -256,7 +256,7 @@ def test_the_normaliser_is_unpickled_only_when_an_episode_runs(tmp_path: Path) -
 
     marker = tmp_path / "ran"
     folder = _folder_with_normalizer(tmp_path, pickle.dumps(_Marker(marker)))
-    env = acp_env.parallel_env("two_rooms")
+    env = acp_env.parallel_env("two_rooms_end")
     policy = make_sb3_policy(env, model=folder)  # what validating an experiment does
     assert not marker.exists()
     with pytest.raises((ValueError, AttributeError)):
