@@ -68,7 +68,7 @@ class BeliefSummary:
     robot_entropy: NDArray[np.float64]
 
 
-class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):  # type: ignore[misc,unused-ignore]
+class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     """Active cooperative perception: find a child with a team of robots and a shared belief.
 
     **Agents.** ``robot_0 … robot_{m-1}``. All robots act at once (parallel API).

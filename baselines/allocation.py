@@ -472,7 +472,7 @@ def allocate_all(
         index if several claim it (possible with ``"paper"``), or -1 if none does.
     """
     claims = _claims(positions, weights, n_robots, p_ini, p_end, variant)
-    owners = np.argmax(claims, axis=0).astype(np.int64)
+    owners: IntArray = np.argmax(claims, axis=0).astype(np.int64)
     owners[~np.any(claims, axis=0)] = -1
     return owners
 

@@ -195,11 +195,12 @@ class NodeCost:
         b: FloatArray,
     ) -> FloatArray:
         edge = np.hypot(*(np.reshape(xy, (-1, 2)) - tree.nodes[parents]).T)
-        return (
+        keys: FloatArray = (
             self.entropy * (s - b)
             + self.particle_distance * pull
             + self.path_length * (tree.length[parents] + edge)
         )
+        return keys
 
 
 class Tree:

@@ -167,4 +167,5 @@ class PathFollower:
             self._best, self._since = gap, 0.0
         else:
             self._since += dt
-        return delta / gap
+        velocity: FloatArray = delta / gap
+        return velocity

@@ -567,7 +567,8 @@ class LawnmowerPolicy(ScriptedPolicy):
             far = bool(keep_idx) and math.dist(pts[k], pts[keep_idx[-1]]) >= self.lane_spacing
             if first or last or far:
                 keep_idx.append(k)
-        return pts[keep_idx]
+        kept: FloatArray = pts[keep_idx]
+        return kept
 
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)

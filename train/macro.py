@@ -355,10 +355,10 @@ class MacroActionEnv(BaseParallelWrapper):
         )
         self.action_spaces = dict.fromkeys(env.possible_agents, self.controller.action_space)
 
-    def observation_space(self, agent: AgentID) -> spaces.Space:
+    def observation_space(self, agent: AgentID) -> spaces.Space[Any]:
         return self.observation_spaces[agent]
 
-    def action_space(self, agent: AgentID) -> spaces.Space:
+    def action_space(self, agent: AgentID) -> spaces.Space[Any]:
         return self.action_spaces[agent]
 
     def reset(

@@ -68,10 +68,12 @@ class ModelChooser:
     def __call__(self, batch: dict[str, NDArray[np.float32]]) -> NDArray[np.int64]:
         probs = self.probabilities(batch)
         if self.deterministic:
-            return np.argmax(probs, axis=1)
+            best: NDArray[np.int64] = np.argmax(probs, axis=1)
+            return best
         cdf = np.cumsum(probs, axis=1)
         u = self._rng.random((len(probs), 1)) * cdf[:, -1:]
-        return np.minimum((u > cdf).sum(axis=1), probs.shape[1] - 1)
+        drawn: NDArray[np.int64] = np.minimum((u > cdf).sum(axis=1), probs.shape[1] - 1)
+        return drawn
 
 
 def make_macro_sb3_policy(

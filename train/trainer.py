@@ -160,7 +160,7 @@ def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
         hyperparameters["learning_rate"] = LinearSchedule(
             hyperparameters["learning_rate"], end, 1.0
         )
-    return algorithm(
+    model: BaseAlgorithm = algorithm(
         "MultiInputPolicy",
         venv,
         seed=config.seed,
@@ -169,6 +169,7 @@ def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
         verbose=0,
         **hyperparameters,
     )
+    return model
 
 
 def _write_model(model: BaseAlgorithm, config: TrainConfig, folder: Path) -> None:
@@ -383,7 +384,7 @@ def _load_checkpoint(config: TrainConfig, venv: VecEnv, checkpoint: Path) -> Bas
         else _normalize(config, venv)
     )
     normalized.training = True
-    model = load_model(checkpoint / MODEL_FILE, config.algorithm, config.device)
+    model: BaseAlgorithm = load_model(checkpoint / MODEL_FILE, config.algorithm, config.device)
     model.set_env(normalized)
     model.set_random_seed(config.seed + model.num_timesteps)
     return model

@@ -120,11 +120,13 @@ class MixedTeamEnv(BaseParallelWrapper):
         self._last_obs: dict[AgentID, Any] = {}
         self._last_infos: dict[AgentID, dict[str, Any]] = {}
 
-    def observation_space(self, agent: AgentID) -> spaces.Space:
-        return self.observation_spaces[agent]
+    def observation_space(self, agent: AgentID) -> spaces.Space[Any]:
+        space: spaces.Space[Any] = self.observation_spaces[agent]
+        return space
 
-    def action_space(self, agent: AgentID) -> spaces.Space:
-        return self.action_spaces[agent]
+    def action_space(self, agent: AgentID) -> spaces.Space[Any]:
+        space: spaces.Space[Any] = self.action_spaces[agent]
+        return space
 
     def reset(
         self,
@@ -251,7 +253,7 @@ class AllocationChannel(BaseParallelWrapper):
             a: self.raster.space(env.observation_space(a)) for a in env.possible_agents
         }
 
-    def observation_space(self, agent: AgentID) -> spaces.Space:
+    def observation_space(self, agent: AgentID) -> spaces.Space[Any]:
         return self.observation_spaces[agent]
 
     def reset(
