@@ -61,10 +61,10 @@ def test_ctrl_c_before_the_first_checkpoint_leaves_a_folder_a_rerun_accepts(
     while not (out / "tb").exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.2)  # learning has started: the logger made tb/
     assert proc.poll() is None, proc.communicate()
-    time.sleep(1.0)
+    time.sleep(3.0)  # well inside learning: past the first env steps (and any kernel loading)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130 and "interrupted" in stderr
+    assert proc.returncode == 130 and "interrupted" in stderr, stderr[-3000:]
     assert (out / CONFIG_FILE).is_file() and latest_checkpoint(out) is None
     # a rerun and a --resume both start the run afresh
     short_run = load_train_config(tiny_config(small_scenario, tmp_path, total_steps=32))
