@@ -175,28 +175,43 @@ class EpisodeTimeout(Exception):
     """An episode ran past the experiment's ``episode_wall_time_s``."""
 
 
+class _WallTimer:
+    """Whether the ``SIGALRM`` of :func:`_wall_time_limit` has fired."""
+
+    def __init__(self) -> None:
+        self.expired = False
+
+
 @contextlib.contextmanager
-def _wall_time_limit(limit_s: float | None) -> Iterator[None]:
+def _wall_time_limit(limit_s: float | None) -> Iterator[_WallTimer]:
     """Raise :class:`EpisodeTimeout` in the block once ``limit_s`` [s] of wall time pass.
 
     In a process's main thread (pool and Ray workers, a plain script) a ``SIGALRM`` timer
     interrupts even a step that never returns; elsewhere :func:`_deadline_check` after each
-    step is the only check.
+    step is the only check. A signal that lands inside a compiled (numba) kernel surfaces as
+    a ``SystemError`` from the dispatcher rather than as the handler's exception, so the
+    yielded timer says whether it fired, and the caller reports the timeout by that.
     """
+    timer = _WallTimer()
     if limit_s is None or threading.current_thread() is not threading.main_thread():
-        yield
+        yield timer
         return
 
     def expired(signum: int, frame: Any) -> None:
-        raise EpisodeTimeout(f"the episode ran past its wall-time limit of {limit_s:g} s")
+        timer.expired = True
+        raise EpisodeTimeout(_timeout_message(limit_s))
 
     previous = signal.signal(signal.SIGALRM, expired)
     signal.setitimer(signal.ITIMER_REAL, limit_s)
     try:
-        yield
+        yield timer
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, previous)
+
+
+def _timeout_message(limit_s: float) -> str:
+    return f"the episode ran past its wall-time limit of {limit_s:g} s"
 
 
 def _deadline_check(limit_s: float | None, t0: float, recorder: TraceRecorder) -> Any:
@@ -205,7 +220,7 @@ def _deadline_check(limit_s: float | None, t0: float, recorder: TraceRecorder) -
     def on_step(env: ACPParallelEnv, infos: dict[str, dict[str, Any]]) -> None:
         recorder(env, infos)
         if limit_s is not None and time.perf_counter() - t0 > limit_s:
-            raise EpisodeTimeout(f"the episode ran past its wall-time limit of {limit_s:g} s")
+            raise EpisodeTimeout(_timeout_message(limit_s))
 
     return on_step
 
@@ -226,9 +241,10 @@ def run_spec(spec: EpisodeSpec) -> EpisodeOutcome:
     from acp_env.policies import make_policy
     from acp_env.rollout import run_episode
 
+    timer = _WallTimer()
     try:
         t0 = time.perf_counter()
-        with _wall_time_limit(spec.wall_time_limit_s):
+        with _wall_time_limit(spec.wall_time_limit_s) as timer:
             config = spec.scenario_config()
             env = ACPParallelEnv(config)
             policy = make_policy(spec.policy, env, **spec.options)
@@ -245,6 +261,9 @@ def run_spec(spec: EpisodeSpec) -> EpisodeOutcome:
         )
         env.close()
     except Exception as exc:  # one failing episode must not stop the run
+        if timer.expired and not isinstance(exc, EpisodeTimeout):
+            # the alarm fired inside a compiled kernel: numba re-raised it as a SystemError
+            exc = EpisodeTimeout(_timeout_message(spec.wall_time_limit_s or 0.0))
         return error_outcome(spec, _describe(exc))
     row = spec_columns(spec)
     row.update(status="ok", message="")

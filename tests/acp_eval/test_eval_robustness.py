@@ -352,3 +352,35 @@ def test_a_results_file_that_is_not_text_is_named(
     (out / "episodes.csv").write_bytes(b"\xff\xfe\x00binary")
     assert main(["plot", str(out)]) == EXIT_BAD_INPUT
     assert "episodes.csv is not UTF-8 text" in capsys.readouterr().err
+
+
+def test_a_limit_that_fires_inside_a_compiled_kernel_is_still_reported_as_the_limit(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A ``SIGALRM`` that lands inside a numba kernel comes back from the dispatcher as
+    ``SystemError: ... returned a result with an exception set`` (seen in CI): the row must
+    still name the wall-time limit, not the dispatcher."""
+    import acp_env.policies as policies
+    from acp_eval.config import load_experiment
+    from acp_eval.episode import EpisodeTimeout, run_spec
+    from acp_eval.specs import expand
+
+    config, base, _ = load_experiment({**quick_experiment(1), "episode_wall_time_s": 0.2})
+    (spec,) = expand(config, base)
+
+    class InsideAKernel:
+        def reset(self, seed: int | None = None) -> None:
+            pass
+
+        def act(self, observations: object, infos: object) -> object:
+            try:
+                time.sleep(60)
+            except EpisodeTimeout as exc:  # what numba's dispatcher does with it
+                raise SystemError("CPUDispatcher returned a result with an exception set") from exc
+            return {}
+
+    monkeypatch.setattr(policies, "make_policy", lambda name, env, **options: InsideAKernel())
+    outcome = run_spec(spec)
+    assert outcome.row["status"] == "error"
+    assert outcome.row["message"].startswith("EpisodeTimeout: ")
+    assert "wall-time limit of 0.2 s" in outcome.row["message"]
