@@ -238,9 +238,13 @@ def run_spec(spec: EpisodeSpec) -> EpisodeOutcome:
     past ``spec.wall_time_limit_s`` (an error row saying so); a ``KeyboardInterrupt`` still
     propagates.
     """
+    from acp_env.backend import get_backend
     from acp_env.policies import make_policy
     from acp_env.rollout import run_episode
 
+    # choose the backend (numba's import and self-test) before the clock starts: an alarm
+    # inside the self-test would otherwise read as "numba is broken" and fall back to numpy
+    get_backend()
     timer = _WallTimer()
     try:
         t0 = time.perf_counter()

@@ -384,3 +384,32 @@ def test_a_limit_that_fires_inside_a_compiled_kernel_is_still_reported_as_the_li
     assert outcome.row["status"] == "error"
     assert outcome.row["message"].startswith("EpisodeTimeout: ")
     assert "wall-time limit of 0.2 s" in outcome.row["message"]
+
+
+def test_the_backend_is_chosen_before_the_wall_clock_starts(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A numba self-test slower than the limit must not be cut short by the alarm (which
+    read as "numba is broken" and silently switched the worker to numpy)."""
+    import acp_env._kernels as kernels
+    import acp_env.backend as backend
+    from acp_eval.config import load_experiment
+    from acp_eval.episode import run_spec
+    from acp_eval.specs import expand
+
+    real_self_test = kernels.self_test
+
+    def slow_self_test() -> None:
+        time.sleep(0.5)
+        real_self_test()
+
+    monkeypatch.setattr(kernels, "self_test", slow_self_test)
+    monkeypatch.setattr(backend, "_state", backend._State())
+    monkeypatch.delenv(backend.ENV_VAR, raising=False)
+    config, base, _ = load_experiment(
+        {**quick_experiment(1, max_time=1e5), "episode_wall_time_s": 0.3}
+    )
+    (spec,) = expand(config, base)
+    outcome = run_spec(spec)
+    assert "wall-time limit of 0.3 s" in outcome.row["message"]
+    assert backend.get_backend() == "numba"
