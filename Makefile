@@ -50,7 +50,7 @@ lint: install-dev
 
 # ACP_REQUIRE_INTEGRATIONS=1: a library of the integrations extra that is missing fails its tests
 pytest: install-dev
-	ACP_REQUIRE_INTEGRATIONS=1 $(PY) -m pytest -q
+	ACP_REQUIRE_INTEGRATIONS=1 ACP_TEST_HARD_EXIT=1 PYTHONFAULTHANDLER=1 $(PY) -m pytest -q
 
 # The oldest versions pyproject.toml allows ("numpy>=1.26.4" -> numpy==1.26.4), in their own venv,
 # without constraints.txt: the env and baseline tests must pass there too. The Python files only

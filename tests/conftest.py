@@ -79,3 +79,28 @@ def small_floorplan() -> FloorPlan:
 @pytest.fixture(scope="session")
 def small_scenario() -> ScenarioConfig:
     return ScenarioConfig.model_validate(SMALL_SCENARIO)
+
+
+# ------------------------------------------------------------------ process exit after the run
+# One CI run (860 passed) ended in "Segmentation fault" (exit 139) *after* pytest's summary:
+# a crash in interpreter teardown, where torch, numba/llvmlite, Ray, pygame and pymunk, all
+# loaded into this one process, run their native destructors in an order none of them controls
+# (the same class of crash as pytorch/pytorch#84756). With ``ACP_TEST_HARD_EXIT=1`` (the
+# Makefile's ``pytest`` target sets it) the process leaves with pytest's own exit status once
+# pytest is done; plain ``pytest`` keeps the normal teardown, and ``PYTHONFAULTHANDLER=1`` (also
+# set by the Makefile) prints the native stack if a teardown crash ever happens there.
+_EXIT_STATUS: list[int] = []
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    _EXIT_STATUS.append(int(exitstatus))
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if os.environ.get("ACP_TEST_HARD_EXIT") == "1" and _EXIT_STATUS:
+        import sys
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_EXIT_STATUS[-1])
