@@ -18,17 +18,19 @@ install), a temporary directory for this process. ``acp warmup`` compiles every 
 
 from __future__ import annotations
 
+import importlib
 import os
 import time
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import ModuleType
-from typing import Any
+from typing import Any, ClassVar
 
 __all__ = [
     "BACKENDS",
     "BackendWarning",
+    "compiled",
     "env_kernels",
     "get_backend",
     "numba_available",
@@ -52,6 +54,7 @@ class _State:
     warned = False
     env: ModuleType | None = None  # acp_env._kernels.env once imported
     allocation: ModuleType | None = None  # acp_env._kernels.allocation once imported
+    modules: ClassVar[dict[str, ModuleType]] = {}  # other packages' kernel modules, by name
 
 
 _state = _State()
@@ -137,6 +140,18 @@ def allocation_kernels() -> ModuleType | None:
 
         _state.allocation = allocation
     return _state.allocation
+
+
+def compiled(module: str) -> ModuleType | None:
+    """The compiled kernel module named ``module`` (e.g. ``"baselines._kernels.rrt"``, imported
+    on first use) if the numba backend is active, else None: how other packages' kernels are
+    switched by this one backend setting (``acp_env`` never imports them itself)."""
+    if (_state.name or get_backend()) != "numba":
+        return None
+    found = _state.modules.get(module)
+    if found is None:
+        found = _state.modules[module] = importlib.import_module(module)
+    return found
 
 
 def warmup() -> dict[str, Any]:

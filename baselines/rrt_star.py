@@ -98,16 +98,26 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from acp_env.backend import compiled
 from acp_env.belief import entropy_upper_bound
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
-from baselines.entropy_tree import Belief, GainKeys, KeyRule, NodeCost, Reading, Tree
+from baselines.entropy_tree import (
+    MIN_NEGATIVE_LIKELIHOOD,
+    Belief,
+    GainKeys,
+    KeyRule,
+    NodeCost,
+    Reading,
+    Tree,
+)
 
 __all__ = [
     "NodeCost",
@@ -536,13 +546,22 @@ def least_cost_node(keys: FloatArray) -> int:
     return 1 + int(np.argmin(keys[1:]))
 
 
-def _path_sums(tree: Tree, costs: FloatArray) -> FloatArray:
+def _path_sums(parents: IntArray, depths: IntArray, costs: FloatArray) -> FloatArray:
     """(n,) the sum of ``costs`` over each node's path, root excluded (level by level)."""
-    acc = np.zeros(tree.n)
-    for level in tree.subtree_levels(0)[1:]:
-        ks = np.asarray(level, dtype=np.int64)
-        acc[ks] = acc[tree.parents[ks]] + costs[ks]
+    acc = np.zeros(len(parents))
+    for depth in range(1, int(depths.max(initial=0)) + 1):
+        ks = np.flatnonzero(depths == depth)
+        acc[ks] = acc[parents[ks]] + costs[ks]
     return acc
+
+
+def _ancestors(parents: IntArray, k: int) -> list[int]:
+    """``k`` and its ancestors up to the root, ``k`` first."""
+    out = []
+    while k >= 0:
+        out.append(k)
+        k = int(parents[k])
+    return out
 
 
 class _Particles(NamedTuple):
@@ -567,6 +586,139 @@ def _particles(pos: FloatArray, w: FloatArray, sigma: float) -> _Particles:
     return _Particles(pos_all, p_all, b0, const, p_all @ pos_all)
 
 
+class _Problem(NamedTuple):
+    """One planning problem, ready to grow a tree (shared by both backends)."""
+
+    start: FloatArray  # (2,) [m]
+    floorplan: FloorPlan
+    radius: float  # robot radius [m]
+    config: RRTStarConfig
+    spacing: float  # clearance sample spacing along edges [m]
+    parts: _Particles
+    belief: Belief  # the particles within the tree's reach
+    uses_pull: bool  # the key uses the distance to the nearest particle
+
+
+def _problem(
+    start: FloatArray,
+    pos: FloatArray,
+    w: FloatArray,
+    floorplan: FloorPlan,
+    sensor: RFIDSensor,
+    sigma: float,
+    radius: float,
+    config: RRTStarConfig,
+) -> _Problem:
+    parts = _particles(pos, w, sigma)
+    reach = config.depth_limit * config.radius_near + sensor.max_range  # no node is farther
+    in_reach = np.hypot(*(parts.positions - start).T) < reach
+    with np.errstate(divide="ignore"):
+        log_p = np.log(parts.probabilities[in_reach])
+    return _Problem(
+        start=start,
+        floorplan=floorplan,
+        radius=radius,
+        config=config,
+        spacing=min(config.edge_check_spacing, 0.5 * floorplan.cell_size),
+        parts=parts,
+        belief=Belief(parts.positions[in_reach], log_p, sensor),
+        uses_pull=config.key_rule.uses_particle_distance and parts.mean_xy is not None,
+    )
+
+
+def _draw_samples(problem: _Problem, rng: np.random.Generator) -> FloatArray:
+    """The next block of :data:`_SAMPLE_BLOCK` samples (the only use of ``rng``)."""
+    parts, config = problem.parts, problem.config
+    return sample_points(
+        problem.floorplan,
+        _SAMPLE_BLOCK,
+        rng,
+        parts.positions,
+        parts.probabilities,
+        config.particle_bias,
+        config.particle_jitter,
+    )
+
+
+class _Grown(NamedTuple):
+    """The grown tree (n nodes), as both backends return it."""
+
+    nodes: FloatArray  # (n, 2) [m]
+    parents: IntArray  # (n,)
+    depths: IntArray  # (n,)
+    s: FloatArray  # (n,) log unnormalised weight mass
+    b: FloatArray  # (n,) mean unnormalised log-weight
+    keys: FloatArray  # (n,)
+    n_rewires: int
+
+
+class _Extension(NamedTuple):
+    """What one iteration did: ``stop`` (no expandable node), else the node added (-1: none),
+    its stats and the rewires it caused."""
+
+    stop: bool
+    new: int = -1
+    s: float = 0.0
+    b: float = 0.0
+    n_rewires: int = 0
+
+
+_SKIP = _Extension(stop=False)
+
+
+def _near_ids(tree: Tree, x_new: FloatArray, i_near: int, r_near: float) -> IntArray:
+    """The nodes within ``r_near`` of ``x_new``, with ``i_near`` always among them."""
+    near_ids = near(tree.nodes[: tree.n], x_new, r_near)
+    if not np.any(near_ids == i_near):  # the steered point may fall at r_near by round-off
+        near_ids = np.union1d(near_ids, [i_near])
+    return near_ids
+
+
+def _extend(tree: Tree, problem: _Problem, sample: FloatArray, pull: _Pull) -> _Extension:
+    """One RRT* iteration towards ``sample``: nearest → steer → choose parent → add → rewire."""
+    config, floorplan, radius = problem.config, problem.floorplan, problem.radius
+    n, depth_limit = tree.n, config.depth_limit
+    i_near = nearest(tree.nodes[:n], sample, tree.depths[:n] < depth_limit)
+    if i_near < 0:
+        return _Extension(stop=True)  # cannot happen while the root (depth 0) is in the tree
+    x_new = steer(tree.nodes[i_near], sample, config.step)
+    if math.dist(x_new, tree.nodes[i_near]) < 1e-9:
+        return _SKIP  # the sample is on the nearest node
+    clearance = point_clearance(floorplan, x_new)
+    if clearance < radius:
+        return _SKIP
+    near_ids = _near_ids(tree, x_new, i_near, config.radius_near)
+    reading = problem.belief.reading_at(x_new)
+    d_new = pull(x_new)
+    parent, s, b, key = choose_parent(
+        tree,
+        near_ids,
+        x_new,
+        clearance,
+        reading,
+        floorplan,
+        radius,
+        problem.spacing,
+        depth_limit,
+        d_new,
+    )
+    if parent < 0:
+        return _SKIP
+    new = tree.add(x_new, clearance, parent, reading, s, b, key, d_new)
+    n_rewires = rewire(tree, new, near_ids, floorplan, radius, problem.spacing, depth_limit)
+    return _Extension(False, new, s, b, n_rewires)
+
+
+class _Pull:
+    """Distance [m] from a point to the nearest particle (0 if the key does not use it)."""
+
+    def __init__(self, problem: _Problem) -> None:
+        self.kd = cKDTree(problem.parts.positions) if problem.uses_pull else None
+
+    def __call__(self, xy: FloatArray) -> float:
+        return 0.0 if self.kd is None else float(self.kd.query(xy)[0])
+
+
 def _done(tree: Tree, config: RRTStarConfig, informative: bool) -> bool:
     """The ``min_length`` stop rule: some node has gained information and the path the rule
     would return now has at least ``horizon`` edges."""
@@ -578,6 +730,169 @@ def _done(tree: Tree, config: RRTStarConfig, informative: bool) -> bool:
     else:
         leaf = int(np.argmax(tree.depths[:n]))
     return bool(tree.depths[leaf] >= config.horizon)
+
+
+def _grow(problem: _Problem, rng: np.random.Generator) -> _Grown:
+    """The numpy reference: grow the tree one :func:`_extend` at a time."""
+    config, parts = problem.config, problem.parts
+    pull = _Pull(problem)
+    start = problem.start
+    tree = Tree(
+        config.n_iterations + 1,
+        start,
+        point_clearance(problem.floorplan, start),
+        problem.belief,
+        parts.b0,
+        config.key_rule,
+        pull(start),
+    )
+    n_rewires = 0
+    informative = False  # some node's entropy differs from the root's (authors: by 1e-6)
+    samples = np.zeros((0, 2))
+    for it in range(config.n_iterations):
+        if it % _SAMPLE_BLOCK == 0:
+            samples = _draw_samples(problem, rng)
+        ext = _extend(tree, problem, samples[it % _SAMPLE_BLOCK], pull)
+        if ext.stop:
+            break
+        n_rewires += ext.n_rewires
+        if ext.new >= 0 and config.horizon_rule == "min_length":
+            informative = informative or abs(ext.s - ext.b - tree.offset) >= 1e-6
+            if _done(tree, config, informative):
+                break
+    n = tree.n
+    return _Grown(
+        tree.nodes[:n].copy(),
+        tree.parents[:n].copy(),
+        tree.depths[:n].copy(),
+        tree.s[:n].copy(),
+        tree.b[:n].copy(),
+        tree.keys[:n].copy(),
+        n_rewires,
+    )
+
+
+def _result(grown: _Grown, problem: _Problem) -> PlanResult:
+    """The path the config's rule chooses, and the tree as :class:`PlanResult`."""
+    config, parts = problem.config, problem.parts
+    costs = grown.s - grown.b + parts.const
+    if config.node_cost is None:  # keys are growth costs: Σ costs over the path, root excluded
+        acc = grown.keys + grown.depths * (parts.const - parts.b0)
+    else:
+        acc = _path_sums(grown.parents, grown.depths, costs)
+    if config.path_rule == "least_cost":
+        leaf = least_cost_node(grown.keys)
+    else:
+        leaf = _select_leaf(grown.nodes, grown.depths, acc, problem.start, parts.mean_xy)
+    path_indices = np.asarray(_ancestors(grown.parents, leaf)[::-1], dtype=np.int64)
+    return PlanResult(
+        path=grown.nodes[path_indices],
+        path_indices=path_indices,
+        nodes=grown.nodes,
+        parents=grown.parents,
+        costs=costs,
+        accumulated=acc,
+        depths=grown.depths,
+        n_rewires=grown.n_rewires,
+        keys=grown.keys,
+    )
+
+
+def _nearest_distance(xy: FloatArray, positions: FloatArray) -> float:
+    """Distance [m] from ``xy`` (2,) to the nearest of ``positions`` (M, 2), M >= 1: the value
+    ``cKDTree.query`` returns (the square root of the least dx² + dy²)."""
+    dx = positions[:, 0] - xy[0]
+    dy = positions[:, 1] - xy[1]
+    return math.sqrt(float((dx * dx + dy * dy).min()))
+
+
+def _kernel_params(
+    k: ModuleType, problem: _Problem, sensor: RFIDSensor
+) -> tuple[FloatArray, IntArray]:
+    """The scalars of :func:`baselines._kernels.rrt.grow` (``fparams``, ``iparams``)."""
+    config, fp_ = problem.config, problem.floorplan
+    cost = config.node_cost if config.node_cost is not None else NodeCost(0.0, 0.0, 0.0)
+    geometry = fp_.kernel_geometry()
+    f = np.zeros(k.N_FPARAMS)
+    f[k.F_STEP], f[k.F_R_NEAR], f[k.F_RADIUS] = config.step, config.radius_near, problem.radius
+    f[k.F_SPACING], f[k.F_CELL] = problem.spacing, fp_.cell_size
+    f[k.F_OX], f[k.F_OY] = float(fp_.origin[0]), float(fp_.origin[1])
+    f[k.F_SLACK] = problem.radius + math.sqrt(2.0) * fp_.cell_size
+    f[k.F_MAX_RANGE], f[k.F_R50] = sensor.max_range, sensor.r50
+    f[k.F_SCALE] = 1.0 / (math.sqrt(2.0) * sensor.spread)
+    f[k.F_FP], f[k.F_GAIN] = sensor.fp, 1.0 - sensor.fp - sensor.fn
+    rest = 1.0 - sensor.fp
+    f[k.F_LOG_REST] = math.log(rest) if rest > 0 else -math.inf
+    f[k.F_LOG_FLOOR] = math.log(MIN_NEGATIVE_LIKELIHOOD)
+    f[k.F_WALL2] = fp_.wall_thickness**2
+    f[k.F_OFFSET] = -problem.parts.b0
+    f[k.F_W_H], f[k.F_W_D], f[k.F_W_L] = cost.entropy, cost.particle_distance, cost.path_length
+    f[k.F_RATIO_FLOOR] = MIN_NEGATIVE_LIKELIHOOD * 1e-3
+    f[k.F_REL_TOL] = _REL_TOL
+    f[k.F_INV_CELL] = geometry[6]
+    i = np.zeros(k.N_IPARAMS, dtype=np.int64)
+    i[k.I_DEPTH_LIMIT], i[k.I_HORIZON] = config.depth_limit, config.horizon
+    i[k.I_MIN_LENGTH] = config.horizon_rule == "min_length"
+    i[k.I_LEAST_COST] = config.path_rule == "least_cost"
+    i[k.I_NODE_COST] = config.node_cost is not None
+    i[k.I_OCCLUSION] = bool(sensor.occlusion)
+    i[k.I_AXIS] = problem.belief.axis
+    i[k.I_USE_PULL] = problem.uses_pull
+    i[k.I_ROWS], i[k.I_COLS] = geometry[7], geometry[8]
+    return f, i
+
+
+def _grow_compiled(
+    k: ModuleType, problem: _Problem, sensor: RFIDSensor, rng: np.random.Generator
+) -> _Grown:
+    """The compiled growth loop (:mod:`baselines._kernels.rrt`): one kernel call per block of
+    samples, drawn here with ``rng`` exactly as :func:`_grow` draws them."""
+    config, belief, fp_ = problem.config, problem.belief, problem.floorplan
+    cap, m = config.n_iterations + 1, belief.n_particles
+    nodes = np.zeros((cap, 2))
+    fstate = np.zeros((k.N_FSTATE, cap))
+    istate = np.zeros((k.N_ISTATE, cap), dtype=np.int64)
+    istate[[k.PARENT, k.HEAD, k.NEXT, k.PREV]] = -1
+    rows = np.zeros((cap, m + 1))
+    buf_cols = np.full(1 + 16 * cap, m, dtype=np.int64)
+    buf_f = np.zeros((3, len(buf_cols)))
+    counts = np.array([1, 1, 0, 0], dtype=np.int64)  # the root; slot 0 is the padding entry
+    nodes[0] = problem.start
+    fstate[k.CLEAR, 0] = point_clearance(fp_, problem.start)
+    fstate[k.B, 0] = problem.parts.b0
+    by_x = np.argsort(problem.parts.positions[:, 0], kind="stable")
+    pull_xy = np.ascontiguousarray(problem.parts.positions[by_x].T)
+    if problem.uses_pull:
+        fstate[k.PULL, 0] = _nearest_distance(problem.start, problem.parts.positions)
+    fparams, iparams = _kernel_params(k, problem, sensor)
+    blocks, label, ids, bounds = fp_.kernel_geometry()[:4]
+    bel_key = np.ascontiguousarray(belief.positions[:, belief.axis])
+    for block_start in range(0, config.n_iterations, _SAMPLE_BLOCK):
+        samples = _draw_samples(problem, rng)
+        it, end = block_start, min(block_start + _SAMPLE_BLOCK, config.n_iterations)
+        while True:
+            status, it = k.grow(
+                it, end, samples, block_start, nodes, fstate, istate, rows, buf_cols, buf_f,
+                counts, belief.positions, bel_key, belief.log_w, pull_xy[0], pull_xy[1],
+                fp_.clearance, blocks, label, ids, bounds, fparams, iparams,
+            )  # fmt: skip
+            if status != k.FULL:
+                break
+            grow = max(len(buf_cols), m)  # room for any reading
+            buf_cols = np.append(buf_cols, np.full(grow, m, dtype=np.int64))
+            buf_f = np.concatenate([buf_f, np.zeros((3, grow))], axis=1)
+        if status == k.STOPPED:
+            break
+    n = int(counts[k.N_NODES])
+    return _Grown(
+        nodes[:n].copy(),
+        istate[k.PARENT, :n].copy(),
+        istate[k.DEPTH, :n].copy(),
+        fstate[k.S, :n].copy(),
+        fstate[k.B, :n].copy(),
+        fstate[k.KEY, :n].copy(),
+        int(counts[k.REWIRES]),
+    )
 
 
 def plan(
@@ -595,110 +910,17 @@ def plan(
 
     See the module docstring for shapes, units and the cost and path rules. Zero particles or
     an all-zero weight vector give zero costs everywhere and an exploration path (the deepest
-    node farthest from the start). Raises ValueError on malformed or non-finite input.
+    node farthest from the start). Raises ValueError on malformed or non-finite input. Under the
+    numba backend the growth loop is compiled (:mod:`baselines._kernels.rrt`): the same tree.
     """
     start, pos, w = _check_inputs(start_xy, particle_positions, particle_weights, sigma, radius)
-    step, r_near, depth_limit = config.step, config.radius_near, config.depth_limit
-    spacing = min(config.edge_check_spacing, 0.5 * floorplan.cell_size)
-    rule = config.key_rule
-    parts = _particles(pos, w, sigma)
-    reach = depth_limit * r_near + sensor.max_range  # no node is farther from the start
-    in_reach = np.hypot(*(parts.positions - start).T) < reach
-    with np.errstate(divide="ignore"):
-        log_p = np.log(parts.probabilities[in_reach])
-    belief = Belief(parts.positions[in_reach], log_p, sensor)
-    kd = (
-        cKDTree(parts.positions)
-        if rule.uses_particle_distance and parts.mean_xy is not None
-        else None
-    )
-
-    def pull(xy: FloatArray) -> float:  # distance to the nearest particle [m]
-        return 0.0 if kd is None else float(kd.query(xy)[0])
-
-    tree = Tree(
-        config.n_iterations + 1,
-        start,
-        point_clearance(floorplan, start),
-        belief,
-        parts.b0,
-        rule,
-        pull(start),
-    )
-    n_rewires = 0
-    informative = False  # some node's entropy differs from the root's (authors: by 1e-6)
-    samples = np.zeros((0, 2))
-    for it in range(config.n_iterations):
-        j = it % _SAMPLE_BLOCK
-        if j == 0:
-            samples = sample_points(
-                floorplan,
-                _SAMPLE_BLOCK,
-                rng,
-                parts.positions,
-                parts.probabilities,
-                config.particle_bias,
-                config.particle_jitter,
-            )
-        n = tree.n
-        i_near = nearest(tree.nodes[:n], samples[j], tree.depths[:n] < depth_limit)
-        if i_near < 0:
-            break  # cannot happen while the root (depth 0 < horizon) is in the tree
-        x_new = steer(tree.nodes[i_near], samples[j], step)
-        if math.dist(x_new, tree.nodes[i_near]) < 1e-9:
-            continue  # the sample is on the nearest node
-        clearance = point_clearance(floorplan, x_new)
-        if clearance < radius:
-            continue
-        near_ids = near(tree.nodes[:n], x_new, r_near)
-        if not np.any(near_ids == i_near):  # the steered point may fall at r_near by round-off
-            near_ids = np.union1d(near_ids, [i_near])
-        reading = belief.reading_at(x_new)
-        d_new = pull(x_new)
-        parent, s, b, key = choose_parent(
-            tree,
-            near_ids,
-            x_new,
-            clearance,
-            reading,
-            floorplan,
-            radius,
-            spacing,
-            depth_limit,
-            d_new,
-        )
-        if parent < 0:
-            continue
-        new = tree.add(x_new, clearance, parent, reading, s, b, key, d_new)
-        n_rewires += rewire(tree, new, near_ids, floorplan, radius, spacing, depth_limit)
-        if config.horizon_rule == "min_length":
-            informative = informative or abs(s - b - tree.offset) >= 1e-6
-            if _done(tree, config, informative):
-                break
-
-    n = tree.n
-    nodes, depths = tree.nodes[:n].copy(), tree.depths[:n].copy()
-    costs = tree.s[:n] - tree.b[:n] + parts.const
-    if config.node_cost is None:  # keys are growth costs: Σ costs over the path, root excluded
-        acc = tree.keys[:n] + depths * (parts.const + tree.offset)
+    problem = _problem(start, pos, w, floorplan, sensor, sigma, radius, config)
+    kernels = compiled("baselines._kernels.rrt")
+    if kernels is None:
+        grown = _grow(problem, rng)
     else:
-        acc = _path_sums(tree, costs)
-    if config.path_rule == "least_cost":
-        leaf = least_cost_node(tree.keys[:n])
-    else:
-        leaf = _select_leaf(nodes, depths, acc, start, parts.mean_xy)
-    path_indices = np.asarray(tree.ancestors(leaf)[::-1], dtype=np.int64)
-    return PlanResult(
-        path=nodes[path_indices],
-        path_indices=path_indices,
-        nodes=nodes,
-        parents=tree.parents[:n].copy(),
-        costs=costs,
-        accumulated=acc,
-        depths=depths,
-        n_rewires=n_rewires,
-        keys=tree.keys[:n].copy(),
-    )
+        grown = _grow_compiled(kernels, problem, sensor, rng)
+    return _result(grown, problem)
 
 
 def predicted_entropy(
