@@ -17,6 +17,7 @@ entropy, its distance to the nearest particle and its path length).
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
@@ -92,11 +93,17 @@ class Belief:
         self.axis = int(np.argmax(span))
         order = np.argsort(positions[:, self.axis], kind="stable")
         self.positions = positions[order]
-        self.keys = self.positions[:, self.axis].tolist()  # sorted coordinates, for bisect
+        self.coordinates = np.ascontiguousarray(self.positions[:, self.axis])  # sorted [m]
         self.n_particles = len(positions)
         self.log_w = np.append(log_w[order], 0.0)
         empty = np.zeros(0)
         self.nothing = Reading(np.zeros(0, dtype=np.int64), empty, empty, empty)
+
+    @functools.cached_property
+    def keys(self) -> list[float]:
+        """The sorted coordinates as a list, for ``bisect`` (built on first use)."""
+        keys: list[float] = self.coordinates.tolist()
+        return keys
 
     def reading_at(self, xy: FloatArray) -> Reading:
         """The negative reading at ``xy``, culled to the particles within range; v is floored

@@ -96,6 +96,7 @@ of 64, so ``n_iterations = k`` builds exactly the tree of the first k iterations
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from types import ModuleType
@@ -810,14 +811,28 @@ def _kernel_params(
     k: ModuleType, problem: _Problem, sensor: RFIDSensor
 ) -> tuple[FloatArray, IntArray]:
     """The scalars of :func:`baselines._kernels.rrt.grow` (``fparams``, ``iparams``)."""
-    config, fp_ = problem.config, problem.floorplan
+    f, i = _fixed_kernel_params(k, problem.config, sensor, problem.floorplan, problem.radius)
+    f, i = f.copy(), i.copy()
+    f[k.F_OFFSET] = -problem.parts.b0
+    i[k.I_AXIS] = problem.belief.axis
+    i[k.I_USE_PULL] = problem.uses_pull
+    return f, i
+
+
+@functools.lru_cache(maxsize=64)
+def _fixed_kernel_params(
+    k: ModuleType, config: RRTStarConfig, sensor: RFIDSensor, fp_: FloorPlan, radius: float
+) -> tuple[FloatArray, IntArray]:
+    """The parameters that do not depend on the particles (cached: one policy plans with the
+    same config, sensor and floor plan all episode)."""
     cost = config.node_cost if config.node_cost is not None else NodeCost(0.0, 0.0, 0.0)
     geometry = fp_.kernel_geometry()
     f = np.zeros(k.N_FPARAMS)
-    f[k.F_STEP], f[k.F_R_NEAR], f[k.F_RADIUS] = config.step, config.radius_near, problem.radius
-    f[k.F_SPACING], f[k.F_CELL] = problem.spacing, fp_.cell_size
+    f[k.F_STEP], f[k.F_R_NEAR], f[k.F_RADIUS] = config.step, config.radius_near, radius
+    f[k.F_SPACING] = min(config.edge_check_spacing, 0.5 * fp_.cell_size)
+    f[k.F_CELL] = fp_.cell_size
     f[k.F_OX], f[k.F_OY] = float(fp_.origin[0]), float(fp_.origin[1])
-    f[k.F_SLACK] = problem.radius + math.sqrt(2.0) * fp_.cell_size
+    f[k.F_SLACK] = radius + math.sqrt(2.0) * fp_.cell_size
     f[k.F_MAX_RANGE], f[k.F_R50] = sensor.max_range, sensor.r50
     f[k.F_SCALE] = 1.0 / (math.sqrt(2.0) * sensor.spread)
     f[k.F_FP], f[k.F_GAIN] = sensor.fp, 1.0 - sensor.fp - sensor.fn
@@ -825,7 +840,6 @@ def _kernel_params(
     f[k.F_LOG_REST] = math.log(rest) if rest > 0 else -math.inf
     f[k.F_LOG_FLOOR] = math.log(MIN_NEGATIVE_LIKELIHOOD)
     f[k.F_WALL2] = fp_.wall_thickness**2
-    f[k.F_OFFSET] = -problem.parts.b0
     f[k.F_W_H], f[k.F_W_D], f[k.F_W_L] = cost.entropy, cost.particle_distance, cost.path_length
     f[k.F_RATIO_FLOOR] = MIN_NEGATIVE_LIKELIHOOD * 1e-3
     f[k.F_REL_TOL] = _REL_TOL
@@ -836,8 +850,6 @@ def _kernel_params(
     i[k.I_LEAST_COST] = config.path_rule == "least_cost"
     i[k.I_NODE_COST] = config.node_cost is not None
     i[k.I_OCCLUSION] = bool(sensor.occlusion)
-    i[k.I_AXIS] = problem.belief.axis
-    i[k.I_USE_PULL] = problem.uses_pull
     i[k.I_ROWS], i[k.I_COLS] = geometry[7], geometry[8]
     return f, i
 
@@ -853,7 +865,8 @@ def _grow_compiled(
     fstate = np.zeros((k.N_FSTATE, cap))
     istate = np.zeros((k.N_ISTATE, cap), dtype=np.int64)
     istate[[k.PARENT, k.HEAD, k.NEXT, k.PREV]] = -1
-    rows = np.zeros((cap, m + 1))
+    rows = np.empty((cap, m + 1))  # each node's row is written when the node is added
+    rows[0] = 0.0
     buf_cols = np.full(1 + 16 * cap, m, dtype=np.int64)
     buf_f = np.zeros((3, len(buf_cols)))
     counts = np.array([1, 1, 0, 0], dtype=np.int64)  # the root; slot 0 is the padding entry
@@ -866,14 +879,13 @@ def _grow_compiled(
         fstate[k.PULL, 0] = _nearest_distance(problem.start, problem.parts.positions)
     fparams, iparams = _kernel_params(k, problem, sensor)
     blocks, label, ids, bounds = fp_.kernel_geometry()[:4]
-    bel_key = np.ascontiguousarray(belief.positions[:, belief.axis])
     for block_start in range(0, config.n_iterations, _SAMPLE_BLOCK):
         samples = _draw_samples(problem, rng)
         it, end = block_start, min(block_start + _SAMPLE_BLOCK, config.n_iterations)
         while True:
             status, it = k.grow(
                 it, end, samples, block_start, nodes, fstate, istate, rows, buf_cols, buf_f,
-                counts, belief.positions, bel_key, belief.log_w, pull_xy[0], pull_xy[1],
+                counts, belief.positions, belief.coordinates, belief.log_w, pull_xy[0], pull_xy[1],
                 fp_.clearance, blocks, label, ids, bounds, fparams, iparams,
             )  # fmt: skip
             if status != k.FULL:
