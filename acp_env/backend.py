@@ -1,8 +1,9 @@
 """Compute backends: the numpy reference implementation and numba-compiled kernels.
 
 The env's per-step work (particle filter, sensor readings, belief summaries, observation
-rasters) and the DWAA allocation run either as plain numpy (the reference, always available)
-or as compiled kernels (``acp_env._kernels``, numba ``@njit``: serial, ``fastmath`` off). Both give
+rasters) and the planners' (DWAA allocation, the RRT* growth loop) run either as plain numpy (the
+reference, always available) or as compiled kernels (``acp_env._kernels``; other packages' through
+:func:`compiled`, e.g. ``baselines._kernels``; numba ``@njit``: serial, ``fastmath`` off). Both give
 the same results: particles, resampling indices, readings and observations bit for bit; values
 that pass through ``log``/``exp`` agree to ~1e-15 relative (numpy's SIMD ``log``/``exp`` and the C
 library's differ in the last bit on some CPUs), which is far below anything an episode depends on.
@@ -13,7 +14,8 @@ self-test fails, the numpy backend is used and ONE warning says why.
 
 Compiled kernels are cached on disk (numba ``cache=True``): in the package's ``__pycache__``,
 ``NUMBA_CACHE_DIR`` or ``~/.cache/numba``, whichever is writable; if none is (a read-only
-install), a temporary directory for this process. ``acp warmup`` compiles every kernel.
+install), a temporary directory for this process. ``acp warmup`` compiles every kernel: the
+env's and those of every package registered in the entry-point group ``acp_env.warmups``.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from typing import Any, ClassVar
 
 __all__ = [
     "BACKENDS",
+    "WARMUP_GROUP",
     "BackendWarning",
     "compiled",
     "env_kernels",
@@ -53,7 +56,6 @@ class _State:
     numba_error: str = ""
     warned = False
     env: ModuleType | None = None  # acp_env._kernels.env once imported
-    allocation: ModuleType | None = None  # acp_env._kernels.allocation once imported
     modules: ClassVar[dict[str, ModuleType]] = {}  # other packages' kernel modules, by name
 
 
@@ -131,17 +133,6 @@ def env_kernels() -> ModuleType | None:
     return _state.env
 
 
-def allocation_kernels() -> ModuleType | None:
-    """The compiled allocation kernels (``acp_env._kernels.allocation``) under numba."""
-    if (_state.name or get_backend()) != "numba":
-        return None
-    if _state.allocation is None:
-        from acp_env._kernels import allocation
-
-        _state.allocation = allocation
-    return _state.allocation
-
-
 def compiled(module: str) -> ModuleType | None:
     """The compiled kernel module named ``module`` (e.g. ``"baselines._kernels.rrt"``, imported
     on first use) if the numba backend is active, else None: how other packages' kernels are
@@ -154,18 +145,34 @@ def compiled(module: str) -> ModuleType | None:
     return found
 
 
+WARMUP_GROUP = "acp_env.warmups"
+
+
 def warmup() -> dict[str, Any]:
-    """Compile (or load from the cache) every kernel by running a tiny workload through them.
+    """Compile (or load from the cache) every kernel by running a tiny workload through them:
+    the env's (:mod:`acp_env._kernels.warm`), then each package's warm-up registered in the
+    entry-point group ``acp_env.warmups`` (a callable ``() -> {part: seconds}``, run under the
+    numba backend), in name order.
 
     Returns ``{"seconds": total, "parts": {name: seconds}, "cache_dir": where the cache is}``.
-    Raises ``RuntimeError`` if numba is not available.
+    Raises ``RuntimeError`` if numba is not available or a registered warm-up fails (naming it).
     """
     if not numba_available():
         raise RuntimeError(f"numba is not available: {_state.numba_error}")
+    from importlib.metadata import entry_points
+
     from acp_env._kernels import cache_dir
     from acp_env._kernels.warm import run_all
 
     t0 = time.perf_counter()
     with use_backend("numba"):
         parts = run_all()
+        for ep in sorted(entry_points(group=WARMUP_GROUP), key=lambda e: e.name):
+            try:
+                parts.update(ep.load()())
+            except Exception as exc:
+                raise RuntimeError(
+                    f"the warm-up {ep.name!r} ({ep.value}, entry point group {WARMUP_GROUP}) "
+                    f"failed: {type(exc).__name__}: {exc}"
+                ) from exc
     return {"seconds": time.perf_counter() - t0, "parts": parts, "cache_dir": cache_dir()}

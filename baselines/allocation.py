@@ -32,7 +32,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from acp_env.backend import allocation_kernels
+from baselines._kernels import allocation_kernels
 
 __all__ = [
     "Variant",

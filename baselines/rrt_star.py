@@ -106,10 +106,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from acp_env.backend import compiled
 from acp_env.belief import entropy_upper_bound
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
+from baselines._kernels import rrt_kernels
 from baselines.entropy_tree import (
     MIN_NEGATIVE_LIKELIHOOD,
     Belief,
@@ -927,7 +927,7 @@ def plan(
     """
     start, pos, w = _check_inputs(start_xy, particle_positions, particle_weights, sigma, radius)
     problem = _problem(start, pos, w, floorplan, sensor, sigma, radius, config)
-    kernels = compiled("baselines._kernels.rrt")
+    kernels = rrt_kernels()
     if kernels is None:
         grown = _grow(problem, rng)
     else:

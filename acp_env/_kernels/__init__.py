@@ -1,7 +1,8 @@
 """Numba-compiled kernels (imported only by the numba backend, see :mod:`acp_env.backend`).
 
 One module per area (``env``: floor-plan geometry, particle filter, sensor, belief summaries,
-observation rasters; ``allocation``: the DWAA ``divide`` loop and the consistent variant). Each
+observation rasters; the planners' kernels live in ``baselines._kernels`` and use the decorators
+of this module). Each
 kernel and every compiled function it calls live in the same file, so numba's on-disk cache (keyed
 on the file) is never stale. Kernels are plain ``@njit`` functions over arrays: serial,
 ``fastmath`` off, no recursion, no numpy ``Generator`` (random numbers are drawn with numpy by the

@@ -1,8 +1,9 @@
-"""Warm-up: run a tiny workload through every compiled kernel, with the argument types the
-env, the particle filter's public methods and the allocation pass them (numba compiles one
+"""Warm-up of the env's kernels: run a tiny workload through every compiled kernel, with the
+argument types the env and the particle filter's public methods pass them (numba compiles one
 machine-code version per set of argument types, on first call, or loads it from the cache).
 
-Used by ``acp warmup`` and by ``acp bench`` before it times anything.
+:func:`acp_env.backend.warmup` runs this, then every other package's warm-up registered in the
+entry-point group ``acp_env.warmups`` (``acp warmup``; ``acp bench`` before it times anything).
 """
 
 from __future__ import annotations
@@ -61,21 +62,6 @@ def _pf_methods() -> None:
     env.floorplan.is_valid(pf.positions)
 
 
-def _allocation() -> None:
-    """The allocation kernels with the argument types ``baselines.allocation`` passes them
-    (called directly: ``acp_env`` does not import ``baselines``)."""
-    from acp_env._kernels import allocation
-
-    rng = np.random.default_rng(0)
-    points = rng.uniform(0.0, 10.0, (300, 2))
-    masses = rng.random(300)
-    p1, p2 = np.array([0.0, 0.0]), np.array([10.0, 0.0])
-    keys = allocation.neg_sq_distances(points, p1, p2)
-    allocation.divide(keys, np.argsort(keys[0]), np.argsort(keys[1]), masses, 100.0, 50.0)
-    keys = allocation.axis_keys(points, p1, p2)
-    allocation.consistent_owners(keys, np.argsort(keys[0]), masses, 3)
-
-
 def _self_test() -> None:
     from acp_env._kernels import self_test
 
@@ -86,7 +72,6 @@ PARTS: dict[str, Callable[[], None]] = {
     "self_test": _self_test,
     "env_step": _env_steps,
     "particle_filter": _pf_methods,
-    "allocation": _allocation,
 }
 
 

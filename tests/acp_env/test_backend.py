@@ -9,6 +9,7 @@ import subprocess
 import sys
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -133,22 +134,32 @@ def test_acp_warmup_compiles_every_kernel() -> None:
         check=False,
     )
     assert proc.returncode == 0, proc.stderr
-    for part in ("self_test", "env_step", "particle_filter", "allocation", "warm-up:"):
+    # the env's parts, and the planners' registered through the acp_env.warmups entry points
+    for part in (
+        "self_test",
+        "env_step",
+        "particle_filter",
+        "allocation",
+        "rrt_planner",
+        "warm-up:",
+    ):
         assert part in proc.stdout
-    from acp_env._kernels import allocation, env
+    from acp_env._kernels import env
 
     with use_backend("numba"):
         backend.warmup()
-    for module in (env, allocation):
-        kernels = [getattr(module, n) for n in dir(module) if hasattr(getattr(module, n), "stats")]
-        entry_points = [k for k in kernels if k.py_func.__name__[0] != "_"]
-        assert entry_points
-        missing = [
-            k.py_func.__name__
-            for k in entry_points
-            if not k.signatures and k.py_func.__name__ not in ("erfc_many", "systematic_resample")
-        ]
-        assert missing == [], f"warm-up does not compile {missing}"
+    assert_every_kernel_compiled(env, ("erfc_many", "systematic_resample"))
+
+
+def assert_every_kernel_compiled(module: Any, exempt: tuple[str, ...] = ()) -> None:
+    """Every public kernel of ``module`` has a compiled version (after a warm-up)."""
+    kernels = [getattr(module, n) for n in dir(module) if hasattr(getattr(module, n), "stats")]
+    public = [k for k in kernels if k.py_func.__name__[0] != "_"]
+    assert public
+    missing = [
+        k.py_func.__name__ for k in public if not k.signatures and k.py_func.__name__ not in exempt
+    ]
+    assert missing == [], f"warm-up does not compile {missing}"
 
 
 def test_acp_bench_rejects_unknown_backends() -> None:

@@ -228,3 +228,21 @@ def test_whole_episodes_are_the_same_under_both_backends(method: str, profile: s
     ref = _episode_metrics(method, profile, "numpy")
     got = _episode_metrics(method, profile, "numba")
     assert got == ref
+
+
+def test_the_registered_warm_up_compiles_every_planner_kernel() -> None:
+    """``acp_env.backend.warmup`` runs the ``acp_env.warmups`` entry point of baselines, which
+    compiles every public kernel of baselines._kernels (the env package knows nothing of it)."""
+    from importlib.metadata import entry_points
+
+    from acp_env import backend
+    from baselines._kernels import allocation, rrt
+
+    assert "baselines" in {ep.name for ep in entry_points(group=backend.WARMUP_GROUP)}
+    parts = backend.warmup()["parts"]
+    assert {"allocation", "rrt_planner", "env_step"} <= parts.keys()
+    for module in (allocation, rrt):
+        kernels = [getattr(module, n) for n in dir(module) if hasattr(getattr(module, n), "stats")]
+        public = [k for k in kernels if k.py_func.__name__[0] != "_"]
+        assert public
+        assert [k.py_func.__name__ for k in public if not k.signatures] == []
