@@ -331,12 +331,15 @@ def bench_pf(quick: bool) -> list[Record]:
     cfg = acp_env.load_scenario(SCENARIO, overrides={"sensor.occlusion": False})
     floorplan = FloorPlan(cfg.map)
     sensor = RFIDSensor(cfg.sensor, floorplan)
-    sigma = cfg.filter.sigma
     robots = _sweeps(floorplan, warmup + n_steps, N_ROBOTS)
     readings = np.zeros(N_ROBOTS, dtype=bool)  # negative readings: what happens during search
     out: list[Record] = []
     for n in PF_PARTICLES:
-        pf = ParticleFilter(floorplan, n, sigma, np.random.default_rng(n))
+        pf = ParticleFilter.from_config(
+            config=cfg.filter.model_copy(update={"n_particles": n}),
+            floorplan=floorplan,
+            rng=np.random.default_rng(n),
+        )
         initial = pf.positions.copy()
         uniform = np.full(n, -math.log(n))
         times: dict[str, list[float]] = {"pf": [], "dense": []}
@@ -357,7 +360,7 @@ def bench_pf(quick: bool) -> list[Record]:
                 for k in steps:
                     t0 = time.perf_counter()
                     positions, log_w = dense_pf_step(
-                        positions, log_w, robots[k], readings, floorplan, sensor, sigma, rng
+                        positions, log_w, robots[k], readings, floorplan, sensor, pf.sigma, rng
                     )
                     if r:
                         times["dense"].append(time.perf_counter() - t0)

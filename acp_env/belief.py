@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acp_env.backend import env_kernels
+from acp_env.config import FilterConfig
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
 
@@ -69,7 +70,36 @@ def systematic_resample(weights: FloatArray, rng: np.random.Generator) -> NDArra
 
 
 class ParticleFilter:
-    """The shared belief over the target position: N weighted particles in the floor plan."""
+    """The shared belief over the target position: N weighted particles in the floor plan.
+
+    Made from a scenario's ``filter`` block by :meth:`from_config` (the env, the planners'
+    private filters and the benchmarks all go through it); the constructor is for tests and
+    custom set-ups.
+    """
+
+    @classmethod
+    def from_config(
+        cls,
+        *,
+        config: FilterConfig,
+        floorplan: FloorPlan,
+        rng: np.random.Generator | int,
+    ) -> ParticleFilter:
+        """The filter a scenario's validated ``filter`` block describes (N, σ, resampling),
+        uniform over the free cells of ``floorplan``, drawn with ``rng``."""
+        if not isinstance(config, FilterConfig):
+            raise TypeError(
+                "ParticleFilter.from_config: config must be a FilterConfig (a scenario's "
+                f"`filter` block, e.g. load_scenario(...).filter), got {type(config).__name__}"
+            )
+        return cls(
+            floorplan,
+            config.n_particles,
+            config.sigma,
+            rng,
+            config.resample,
+            config.ess_threshold,
+        )
 
     def __init__(
         self,

@@ -365,13 +365,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         cfg = self.config
         self.world = World(self.floorplan, cfg.robots, cfg.episode.dt, cfg.episode.physics_substeps)
         self.target = Target(self.floorplan, cfg.target, rng)
-        self.belief = ParticleFilter(
-            self.floorplan,
-            cfg.filter.n_particles,
-            cfg.filter.sigma,
-            rng,
-            cfg.filter.resample,
-            cfg.filter.ess_threshold,
+        self.belief = ParticleFilter.from_config(
+            config=cfg.filter, floorplan=self.floorplan, rng=rng
         )
         self._beliefs = make_belief_source(cfg, self.floorplan, self.sensor, self.belief, rng)
         self._failures = FailureSchedule(cfg.robots, cfg.episode.dt)

@@ -342,16 +342,10 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         self._fresh = True
         self.own_beliefs: list[ParticleFilter] = []
         if self.belief_mode == "own":
-            cfg = self.env.config.filter
             self._own_rngs = self.rng.spawn(self.n_robots)  # one stream per robot's own PF
             self.own_beliefs = [
-                ParticleFilter(
-                    self.env.floorplan,
-                    cfg.n_particles,
-                    cfg.sigma,
-                    rng,
-                    cfg.resample,
-                    cfg.ess_threshold,
+                ParticleFilter.from_config(
+                    config=self.env.config.filter, floorplan=self.env.floorplan, rng=rng
                 )
                 for rng in self._own_rngs
             ]
@@ -376,7 +370,8 @@ class EntropyPlannerPolicy(ScriptedPolicy):
                 return reachable
         return np.arange(pf.n_particles)
 
-    def _particles(self, i: int) -> tuple[FloatArray, FloatArray]:
+    def _particles(self, i: int) -> tuple[ParticleFilter, FloatArray, FloatArray]:
+        """The filter robot i plans on and the positions and weights of its particles there."""
         if self.belief_mode == "own":
             pf = self.own_beliefs[i]
             idx = self._pool(pf)
@@ -386,7 +381,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         else:
             pf = self._allocated_on[i]
             idx = self._subsets[i]
-        return pf.positions[idx], pf.weights[idx]
+        return pf, pf.positions[idx], pf.weights[idx]
 
     def _allocate(self, robots: list[int]) -> None:
         """Each robot's subset of the belief it allocates on, dividing among the team it
@@ -458,15 +453,14 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         return self._plan_path(i, positions)
 
     def _plan_path(self, i: int, positions: FloatArray) -> FloatArray:
-        pts, w = self._particles(i)
-        sigma = self.env.config.filter.sigma
+        pf, pts, w = self._particles(i)
         result = plan(
             positions[i],
             pts,
             w,
             self.env.floorplan,
             self.env.sensor,
-            sigma,
+            pf.sigma,  # the entropy of the filter planned on (paper eq. 2)
             self.radius,
             self.rrt,
             self.rng,

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from acp_env.belief import ParticleFilter, entropy_upper_bound, systematic_resample
-from acp_env.config import MapConfig, SensorConfig
+from acp_env.config import FilterConfig, MapConfig, SensorConfig
 from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
 
@@ -438,3 +438,19 @@ def test_the_filter_needs_an_explicit_generator_or_seed(small_floorplan: FloorPl
     a = ParticleFilter(small_floorplan, n_particles=10, rng=7)
     b = ParticleFilter(small_floorplan, n_particles=10, rng=np.random.default_rng(7))
     np.testing.assert_array_equal(a.positions, b.positions)
+
+
+def test_from_config_is_the_constructor_with_the_filter_block(small_floorplan: FloorPlan) -> None:
+    config = FilterConfig(n_particles=64, sigma=0.3, resample="ess", ess_threshold=0.4)
+    pf = ParticleFilter.from_config(config=config, floorplan=small_floorplan, rng=11)
+    ref = ParticleFilter(small_floorplan, 64, 0.3, np.random.default_rng(11), "ess", 0.4)
+    assert (pf.n_particles, pf.sigma, pf.resample_mode, pf.ess_threshold) == (64, 0.3, "ess", 0.4)
+    np.testing.assert_array_equal(pf.positions, ref.positions)
+    with pytest.raises(TypeError, match="config must be a FilterConfig"):
+        ParticleFilter.from_config(
+            config={"n_particles": 10},  # type: ignore[arg-type]
+            floorplan=small_floorplan,
+            rng=0,
+        )
+    with pytest.raises(TypeError):  # keyword-only: no argument order to get wrong
+        ParticleFilter.from_config(config, small_floorplan, 0)  # type: ignore[misc]

@@ -23,6 +23,7 @@ from acp_env.policies import Policy, available_policies
 from acp_env.rollout import run_episode
 from baselines.allocation import consistent_owners, fixed_area_bounds, fixed_area_owners
 from baselines.policies import EntropyPlannerPolicy, LawnmowerPolicy
+from baselines.rrt_star import plan
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -190,6 +191,33 @@ def test_options_reach_the_planner() -> None:
     assert policy.variant == "consistent" and policy.replan_period_s == 1.5
     assert policy.allocation == "dwaa" and policy.belief_mode == "shared"
     run_episode(env, policy, seed=0)
+
+
+@pytest.mark.parametrize("name", RRT_METHODS)
+def test_the_planner_takes_sigma_from_the_filter_it_plans_on(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Not from the scenario's ``filter.sigma``: here every filter's σ differs from it."""
+    import baselines.policies as policies
+
+    env = _env()
+    policy = baselines.make_policy(name, env, **SMALL_TREE)
+    assert isinstance(policy, EntropyPlannerPolicy)
+    observations, infos = env.reset(seed=0)
+    policy.reset(seed=0)
+    filters = [*policy.own_beliefs, env.unwrapped.belief]
+    for k, pf in enumerate(filters):
+        pf.sigma = 0.2 + 0.01 * k
+    used: list[float] = []
+
+    def recording_plan(*args: Any, **kwargs: Any) -> Any:
+        used.append(args[5])
+        return plan(*args, **kwargs)
+
+    monkeypatch.setattr(policies, "plan", recording_plan)
+    policy.act(observations, infos)
+    expected = [pf.sigma for pf in policy.own_beliefs] or [env.unwrapped.belief.sigma] * 4
+    assert used == expected and env.unwrapped.config.filter.sigma not in used
 
 
 @pytest.mark.parametrize(
