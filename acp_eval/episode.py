@@ -249,7 +249,7 @@ def run_spec(spec: EpisodeSpec) -> EpisodeOutcome:
     try:
         t0 = time.perf_counter()
         with _wall_time_limit(spec.wall_time_limit_s) as timer:
-            config = spec.scenario_config()
+            config = spec.config
             env = ACPParallelEnv(config)
             policy = make_policy(spec.policy, env, **spec.options)
             setup_s = time.perf_counter() - t0

@@ -166,12 +166,12 @@ def spec_columns(spec: EpisodeSpec) -> dict[str, Any]:
         "scenario": spec.scenario,
         "method": spec.method,
         "policy": spec.policy,
-        "mode": cfg["episode"]["mode"],
+        "mode": cfg.episode.mode,
         "seed": spec.seed,
-        "n_robots": cfg["robots"]["count"],
-        "n_particles": cfg["filter"]["n_particles"],
+        "n_robots": cfg.robots.count,
+        "n_particles": cfg.filter.n_particles,
         "horizon": spec.options.get("horizon"),
-        "sigma": cfg["filter"]["sigma"],
+        "sigma": cfg.filter.sigma,
     }
     for key, value in spec.params.items():
         if key not in _FIXED:

@@ -125,7 +125,7 @@ def check_methods(specs: list[EpisodeSpec]) -> None:
                 f"are {names} (entry-point group 'acp_env.policies')"
             )
         try:
-            env = ACPParallelEnv(spec.scenario_config())
+            env = ACPParallelEnv(spec.config)
             make_policy(spec.policy, env, **spec.options)
             env.close()
         except ValueError as exc:

@@ -70,7 +70,7 @@ def capture_snapshot(config: ExperimentConfig, specs: list[EpisodeSpec], out_dir
     from acp_env.policies import make_policy
 
     spec = snapshot_spec(config, specs)
-    env = ACPParallelEnv(spec.scenario_config(), render_mode="rgb_array")
+    env = ACPParallelEnv(spec.config, render_mode="rgb_array")
     policy = make_policy(spec.policy, env, **spec.options)
     observations, infos = env.reset(seed=spec.seed)
     policy.reset(seed=spec.seed)

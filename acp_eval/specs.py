@@ -1,17 +1,18 @@
 """Expanding an experiment into episode specs, each with a stable id.
 
-An :class:`EpisodeSpec` is everything one episode needs, as plain data (it pickles to a process
-pool or a Ray cluster, and a worker needs no file of ours): the resolved scenario config (after
-every override), the policy name and options, and the seed. The episode is seeded by its own seed
+An :class:`EpisodeSpec` is everything one episode needs, as data that pickles to a process pool
+or a Ray cluster (a worker needs no file of ours): the resolved, validated scenario config (a
+frozen :class:`~acp_env.config.ScenarioConfig`, after every override), the policy name and
+options, and the seed. The episode is seeded by its own seed
 only (``env.reset(seed)``, ``policy.reset(seed)``), so its result does not depend on the worker or
 the order; seeds are shared across methods and parameters (common random numbers: seed 3 places
 the child the same way for every method).
 
-The episode id is a hash of the spec's identity (labels, the resolved scenario, policy, options,
-seed, guard radius, and the contents of the files options name): ``--resume`` matches rows by
-it, so a changed scenario file or option is a new episode, a model retrained at the same path
-(``{name: sb3, model: runs/ppo/model.zip}``) too, and a changed seed count only adds or drops
-episodes.
+The episode id is a hash of the spec's identity (labels, the resolved scenario as its JSON dump
+``model_dump(mode="json")``, policy, options, seed, guard radius, and the contents of the files
+options name): ``--resume`` matches rows by it, so a changed scenario file or option is a new
+episode, a model retrained at the same path (``{name: sb3, model: runs/ppo/model.zip}``) too,
+and a changed seed count only adds or drops episodes.
 """
 
 from __future__ import annotations
@@ -45,18 +46,18 @@ __all__ = [
 
 @dataclass(frozen=True)
 class EpisodeSpec:
-    """One episode of an experiment, as plain data.
+    """One episode of an experiment.
 
-    ``scenario`` and ``method`` are labels; ``config`` is the resolved scenario as a JSON-ready
-    dict (``ScenarioConfig.model_dump(mode="json")``); ``overrides`` the scenario overrides that
-    made it from the file (for the results table); ``params`` this episode's grid values.
+    ``scenario`` and ``method`` are labels; ``config`` is the resolved scenario (frozen and
+    validated); ``overrides`` the scenario overrides that made it from the file (for the results
+    table); ``params`` this episode's grid values.
     """
 
     scenario: str
     method: str
     policy: str
     seed: int
-    config: dict[str, Any]
+    config: ScenarioConfig
     overrides: dict[str, Any]
     options: dict[str, Any]
     params: dict[str, Any]
@@ -67,23 +68,28 @@ class EpisodeSpec:
     episode_id: str = field(default="")
 
     def __post_init__(self) -> None:
+        if not isinstance(self.config, ScenarioConfig):
+            raise TypeError(
+                "EpisodeSpec.config must be a ScenarioConfig (e.g. from acp_env.load_scenario), "
+                f"got {type(self.config).__name__}"
+            )
         if not self.episode_id:
             object.__setattr__(self, "episode_id", episode_id(self))
-
-    def scenario_config(self) -> ScenarioConfig:
-        """The validated scenario config of this episode."""
-        return ScenarioConfig.model_validate(self.config)
 
 
 def episode_id(spec: EpisodeSpec) -> str:
     """16 hex digits of SHA-256 over the spec's identity (not its traces flag nor its wall-time
-    limit: neither changes the episode)."""
+    limit: neither changes the episode).
+
+    The scenario enters as its JSON dump, the form specs carried it in before they held the
+    typed config: the ids of existing results folders stay valid (``--resume``).
+    """
     identity = {
         "scenario": spec.scenario,
         "method": spec.method,
         "policy": spec.policy,
         "seed": spec.seed,
-        "config": spec.config,
+        "config": spec.config.model_dump(mode="json"),
         "options": spec.options,
         "guard_radius_m": spec.guard_radius_m,
     }
@@ -201,7 +207,6 @@ def expand(experiment: ExperimentConfig, base_dir: Path | str = ".") -> list[Epi
                 overrides = _episode_overrides(experiment, entry, mode, point)
                 where = f"scenarios[{k}] ({entry.key})" + (f" at {point}" if point else "")
                 config = resolve_scenario(entry, overrides, base, where, cache)
-                config_data = config.model_dump(mode="json")
                 params = dict(point)
                 for method in experiment.methods:
                     options = _options(method, point, method_keys)
@@ -213,7 +218,7 @@ def expand(experiment: ExperimentConfig, base_dir: Path | str = ".") -> list[Epi
                                 method=method.key,
                                 policy=method.name,
                                 seed=seed,
-                                config=config_data,
+                                config=config,
                                 overrides=overrides,
                                 options=options,
                                 params=params,

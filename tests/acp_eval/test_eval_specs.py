@@ -6,6 +6,7 @@ import dataclasses
 
 import pytest
 
+from acp_env.config import ScenarioConfig, load_scenario
 from acp_eval.config import ExperimentConfig, load_experiment
 from acp_eval.specs import EpisodeSpec, episode_id, expand
 
@@ -34,7 +35,7 @@ def test_precedence_episode_block_then_entry_then_grid() -> None:
     specs = expand(
         experiment(episode={"max_time": 30.0, "mode": "find"}, grid={"robots.count": [2]}), "."
     )
-    cfg = specs[0].scenario_config()
+    cfg = specs[0].config
     assert cfg.episode.max_time == 30.0 and cfg.episode.mode == "find"
     assert cfg.robots.count == 2  # the grid beats the entry's robots.count: 3
     assert specs[0].overrides["robots.count"] == 2
@@ -49,7 +50,7 @@ def test_grid_method_options_beat_the_entry_options() -> None:
 
 def test_a_list_of_modes_is_an_axis() -> None:
     specs = expand(experiment(episode={"mode": ["find", "track"]}), ".")
-    assert [s.config["episode"]["mode"] for s in specs] == ["find"] * 4 + ["track"] * 4
+    assert [s.config.episode.mode for s in specs] == ["find"] * 4 + ["track"] * 4
     assert len({s.episode_id for s in specs}) == 8
 
 
@@ -64,12 +65,39 @@ def test_ids_are_stable_and_depend_on_every_part_of_the_identity() -> None:
         {"seed": 99},
         {"options": {"hold_s": 0.5}},
         {"method": "other"},
-        {"config": {**spec.config, "filter": {**spec.config["filter"], "n_particles": 17}}},
+        {"config": load_scenario(spec.config, overrides={"filter.n_particles": 17})},
     ):
         other = dataclasses.replace(spec, episode_id="", **change)  # type: ignore[arg-type]
         assert other.episode_id != spec.episode_id, change
     traced = dataclasses.replace(spec, episode_id="", traces=True)
     assert traced.episode_id == spec.episode_id  # traces do not change the episode
+
+
+# Ids of episodes of results folders written before specs held the typed scenario config (the
+# dict of its JSON dump then): these folders must still resume. A deliberate change of what an
+# episode is (a scenario file, a config default) changes them, and then these pins with it.
+PINNED_SMOKE_IDS = [
+    ("random", 0, "f5e168ecb2d27e6f"),
+    ("random", 1, "94b106b4dd9ff983"),
+    ("pf_dwaa", 0, "70d6337617c54604"),
+]
+PINNED_IDS = ["7548699e169bef25", "dc319b9072f21c39", "426aba8433a36e99", "4657d45c0b7f87b0"]
+
+
+def test_ids_of_existing_results_folders_stay_what_they_were() -> None:
+    smoke = load_experiment("smoke")
+    specs = expand(smoke.config, smoke.base_dir)
+    assert [(s.method, s.seed, s.episode_id) for s in specs[:3]] == PINNED_SMOKE_IDS
+    assert [s.episode_id for s in expand(experiment(), ".")] == PINNED_IDS
+
+
+def test_specs_hold_the_typed_config_that_round_trips_through_its_json_dump() -> None:
+    for spec in expand(experiment(episode={"mode": ["find", "track"]}), "."):
+        assert isinstance(spec.config, ScenarioConfig)
+        assert ScenarioConfig.model_validate(spec.config.model_dump(mode="json")) == spec.config
+    spec = expand(experiment(), ".")[0]
+    with pytest.raises(TypeError, match="must be a ScenarioConfig"):
+        dataclasses.replace(spec, config=spec.config.model_dump(mode="json"))
 
 
 def test_seed_list_and_more_seeds_keep_the_old_ids() -> None:
