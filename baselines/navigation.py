@@ -101,6 +101,17 @@ class GridRoutes:
         """(rows*cols,) route lengths [m] from ``point`` to every grid cell (inf: unreachable)."""
         return self._tree(self.nearest_free(point))[0]
 
+    def route_lengths(self, start: FloatArray, points: FloatArray) -> FloatArray:
+        """(P,) route lengths [m] from ``start`` to the grid cell of each of ``points`` (P, 2)
+        [m] (points off the grid take its nearest edge cell; inf: unreachable)."""
+        cells = np.clip(
+            ((points - self.centers[0]) / self.cell + 0.5).astype(int),
+            0,
+            [self.cols - 1, self.rows - 1],
+        )
+        lengths: FloatArray = self.distances_from(start)[cells[:, 1] * self.cols + cells[:, 0]]
+        return lengths
+
     def route(self, start: FloatArray, goal: FloatArray) -> FloatArray:
         """(k, 2) waypoints [m] from near ``start`` to ``goal`` (just ``goal`` if unreachable)."""
         s, g = self.nearest_free(start), self.nearest_free(goal)

@@ -16,6 +16,12 @@ greedy         grid route to the densest nearby cluster of its (allocated) parti
 random         (acp_env) a random velocity held for a second
 =============  ===========================================================================
 
+The four planner methods are one class, :class:`EntropyPlannerPolicy`, with two strategies
+(:mod:`baselines.strategies`): an allocator (``dwaa``, ``fixed_area``, ``none``) and a belief
+source (``shared``, ``own``; ``shared`` on a decentralised env is each robot's networked filter).
+Every scripted policy shares :class:`ScriptedPolicy`'s set-up: the path followers, the grid
+routes, the robot radius and the coordination axis ``p_ini → p_end``.
+
 Replanning (paper III-C): every ``replan_period_s`` seconds for the whole team, and at once for
 a robot whose path is done or that is stuck. Allocation happens only at replanning.
 
@@ -56,9 +62,10 @@ from numpy.typing import NDArray
 from acp_env.belief import ParticleFilter
 from acp_env.env import ACPParallelEnv
 from baselines.allocation import allocate, fixed_area_bounds, fixed_area_owners
-from baselines.decentralised import believed_team, overlap_against_oracle
+from baselines.decentralised import overlap_against_oracle
 from baselines.navigation import GridRoutes, PathFollower, segment_clear
 from baselines.rrt_star import NodeCost, RRTStarConfig, plan
+from baselines.strategies import Allocator, BeliefSource, make_allocator, make_belief_source
 
 __all__ = [
     "PLANNER_PROFILES",
@@ -76,6 +83,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 Actions = dict[str, NDArray[np.float32]]
 
 
@@ -129,10 +137,29 @@ def _profile(name: str) -> PlannerProfile:
     return PLANNER_PROFILES[name]
 
 
+def _check_follower_options(replan_period_s: float, tolerance: float, stuck_time_s: float) -> None:
+    """Numbers > 0; ``replan_period_s`` may be inf (replan only when a path ends)."""
+    for name, value in (
+        ("replan_period_s", replan_period_s),
+        ("tolerance", tolerance),
+        ("stuck_time_s", stuck_time_s),
+    ):  # NaN fails every comparison, so a plain `< 0` would let it in
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(f"{name} must be a number, got {value!r}")
+        if name == "replan_period_s":  # inf: replan only when a path ends (event-driven)
+            if not value > 0:
+                raise ValueError(f"{name} must be a number > 0 (inf allowed), got {value}")
+        elif not 0 < value < math.inf:
+            raise ValueError(f"{name} must be a finite number > 0, got {value}")
+
+
 class ScriptedPolicy:
     """Base of the scripted policies: one path follower per robot and the replanning clock.
 
-    Subclasses implement :meth:`_plan_team` (the periodic round) and :meth:`_plan_robot`.
+    Holds what every scripted policy uses: the robot radius [m], grid routes around walls
+    (:class:`~baselines.navigation.GridRoutes`) and the coordination axis ``p_ini → p_end``
+    (2,) [m]. Subclasses set up in :meth:`_setup` (called once, before the first reset) and
+    implement :meth:`_plan_robot` (and, if the periodic round differs, :meth:`_plan_team`).
     """
 
     def __init__(
@@ -143,26 +170,20 @@ class ScriptedPolicy:
         tolerance: float = 0.35,
         stuck_time_s: float = 2.0,
     ) -> None:
-        for name, value in (
-            ("replan_period_s", replan_period_s),
-            ("tolerance", tolerance),
-            ("stuck_time_s", stuck_time_s),
-        ):  # NaN fails every comparison, so a plain `< 0` would let it in
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ValueError(f"{name} must be a number, got {value!r}")
-            if name == "replan_period_s":  # inf: replan only when a path ends (event-driven)
-                if not value > 0:
-                    raise ValueError(f"{name} must be a number > 0 (inf allowed), got {value}")
-            elif not 0 < value < math.inf:
-                raise ValueError(f"{name} must be a finite number > 0, got {value}")
+        _check_follower_options(replan_period_s, tolerance, stuck_time_s)
         self.env: ACPParallelEnv = env.unwrapped
-        self.replan_period_s = replan_period_s
-        self.tolerance = tolerance
-        self.stuck_time_s = stuck_time_s
+        self.replan_period_s = replan_period_s  # [s]
+        self.tolerance = tolerance  # [m]
+        self.stuck_time_s = stuck_time_s  # [s]
         self.n_robots = self.env.n_robots
         self.agents = list(self.env.possible_agents)
         self._index = {agent: i for i, agent in enumerate(self.agents)}
+        self.radius = self.env.config.robots.radius  # [m]
+        self.routes = GridRoutes(self.env.floorplan, self.radius)
+        coord = self.env.config.coordination
+        self.p_ini, self.p_end = np.array(coord.p_ini), np.array(coord.p_end)  # (2,) [m]
         self._seed = seed
+        self._setup()
         self.reset(seed)
 
     # ------------------------------------------------------------------ Policy protocol
@@ -212,6 +233,9 @@ class ScriptedPolicy:
 
     # ------------------------------------------------------------------ hooks
 
+    def _setup(self) -> None:
+        """Once, after the shared set-up and before the first :meth:`reset`."""
+
     def _observe(self, infos: dict[str, dict[str, Any]]) -> None:
         """Called first in every act (after each env step); e.g. to update private beliefs."""
 
@@ -250,20 +274,24 @@ class ScriptedPolicy:
 class EntropyPlannerPolicy(ScriptedPolicy):
     """The paper's planners: (allocated) particles → entropy fixed-depth RRT* → follow.
 
-    ``allocation``: ``"dwaa"`` (paper III-C; ``variant`` ``"paper"`` or ``"consistent"``),
-    ``"none"`` or ``"fixed_area"``. ``belief``: ``"shared"`` (the env's PF, fed by every robot)
-    or ``"own"`` (each robot its own PF fed only by its own readings). ``profile``: the planner
-    profile (:data:`PLANNER_PROFILES`), which sets the tree's parameters and rules and the
-    replanning; ``horizon`` is the paper's maximum path size K (a depth cap or, ``"authors"``, a
-    minimum length); ``step`` [m] the tree's steering step; ``n_iterations`` the tree's sampling
-    budget; ``particle_bias`` the share of tree samples drawn near the robot's particles; these
-    three, ``reach_fallback`` and ``replan_period_s`` default to the profile's values.
+    Two strategies (:mod:`baselines.strategies`) make the method: ``allocation``, the
+    allocator — ``"dwaa"`` (paper III-C; ``variant`` ``"paper"`` or ``"consistent"``),
+    ``"fixed_area"`` or ``"none"``; and ``belief``, the belief source — ``"shared"`` (the env's
+    filter: the paper's shared PF, or with the env's ``belief.mode: decentralised`` each robot's
+    networked filter, allocating on it or on the agreed snapshot, ``allocate_on``) or ``"own"``
+    (each robot its own PF fed only by its own readings). ``profile``: the planner profile
+    (:data:`PLANNER_PROFILES`), which sets the tree's parameters and rules and the replanning;
+    ``horizon`` is the paper's maximum path size K (a depth cap or, ``"authors"``, a minimum
+    length); ``step`` [m] the tree's steering step; ``n_iterations`` the tree's sampling budget;
+    ``particle_bias`` the share of tree samples drawn near the robot's particles; these three,
+    ``reach_fallback`` and ``replan_period_s`` [s] default to the profile's values.
     ``reachable_only`` allocates and plans on the particles in the region robots can reach only:
     the paper allocates every particle, so once most of the belief sits in a room the robots
-    cannot enter, the robots it goes to have nothing they can clear. The ``"acp"`` values (100
-    iterations, bias 0.5, replanning every 5 s) were chosen on short runs of the first two_rooms
-    layout (now two_rooms_end): they keep one replanning near 10 ms (BENCHMARKS.md) and cleared
-    more belief mass than a bias of 0.2 or replanning every 3 s.
+    cannot enter, the robots it goes to have nothing they can clear.
+
+    Per round the policy records ``overlaps`` / ``unassigned`` (particles claimed twice / by
+    nobody; on differing beliefs counted on the oracle's particles, with ``overlap_shares`` the
+    share of the map claimed twice); :meth:`metrics` reports their maxima.
     """
 
     def __init__(
@@ -285,81 +313,47 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         allocate_on: Literal["own", "agreed"] = "own",
         **follower: Any,
     ) -> None:
-        if allocation not in ("dwaa", "none", "fixed_area"):
-            raise ValueError(
-                f"allocation must be 'dwaa', 'none' or 'fixed_area', got {allocation!r}"
-            )
-        if belief not in ("shared", "own"):
-            raise ValueError(f"belief must be 'shared' or 'own', got {belief!r}")
-        if variant not in ("paper", "consistent"):
-            raise ValueError(f"variant must be 'paper' or 'consistent', got {variant!r}")
-        if not isinstance(horizon, int) or horizon < 1:
-            raise ValueError(
-                f"horizon (the maximum path size K) must be an integer >= 1, got {horizon!r}"
-            )
-        if allocate_on not in ("own", "agreed"):
-            raise ValueError(f"allocate_on must be 'own' or 'agreed', got {allocate_on!r}")
+        _check_planner_options(allocation, belief, variant, horizon, allocate_on)
         self.allocation = allocation
         self.belief_mode = belief
         self.allocate_on = allocate_on
         self.variant = variant
         self.profile = _profile(profile)
-        tree = self.profile.tree
-        step = tree.step if step is None else step
-        self.rrt = dataclasses.replace(
-            tree,
-            horizon=horizon,
-            step=step,
-            # a profile's near radius is a multiple of its step: it scales with a step given
-            near_radius=None if tree.near_radius is None else tree.near_radius * step / tree.step,
-            n_iterations=tree.n_iterations if n_iterations is None else n_iterations,
-            particle_bias=tree.particle_bias if particle_bias is None else particle_bias,
-        )
+        self.rrt = _tree_config(self.profile.tree, horizon, step, n_iterations, particle_bias)
         self.reach_fallback = (
             self.profile.reach_fallback if reach_fallback is None else reach_fallback
         )
+        self.reachable_only = reachable_only
         if replan_period_s is None:
             replan_period_s = self.profile.replan_period_s
-        self.reachable_only = reachable_only
-        base = env.unwrapped
-        self.radius = base.config.robots.radius
-        self.routes = GridRoutes(base.floorplan, self.radius)
-        coord = base.config.coordination
-        self.p_ini, self.p_end = np.array(coord.p_ini), np.array(coord.p_end)
-        self._bounds = None
-        if allocation == "fixed_area":
-            cells = base.floorplan.cell_centers()[base.floorplan.accessible]
-            self._bounds = fixed_area_bounds(cells, base.n_robots, self.p_ini, self.p_end)
         super().__init__(env, seed, replan_period_s=replan_period_s, **follower)
+
+    def _setup(self) -> None:
+        self.allocator: Allocator = make_allocator(
+            self.allocation, self.env, self.variant, self.p_ini, self.p_end
+        )
+        self.belief_source: BeliefSource = make_belief_source(
+            self.belief_mode, self.env, self.allocate_on
+        )
 
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)
-        self._subsets: list[NDArray[np.int64]] = [np.zeros(0, np.int64)] * self.n_robots
+        self._subsets: list[IntArray] = [np.zeros(0, np.int64)] * self.n_robots
+        self._allocated_on: list[ParticleFilter] = [self.env.belief] * self.n_robots
         self.overlaps: list[int] = []
         self.unassigned: list[int] = []
-        self.overlap_shares: list[float] = []  # decentralised: share of cells claimed twice
-        self._allocated_on: list[ParticleFilter] = [self.env.belief] * self.n_robots
-        self._fresh = True
-        self.own_beliefs: list[ParticleFilter] = []
-        if self.belief_mode == "own":
-            self._own_rngs = self.rng.spawn(self.n_robots)  # one stream per robot's own PF
-            self.own_beliefs = [
-                ParticleFilter.from_config(
-                    config=self.env.config.filter, floorplan=self.env.floorplan, rng=rng
-                )
-                for rng in self._own_rngs
-            ]
+        self.overlap_shares: list[float] = []  # differing beliefs: share of cells claimed twice
+        self.belief_source.reset(self.rng)
+
+    @property
+    def own_beliefs(self) -> list[ParticleFilter]:
+        """The robots' private filters (``belief="own"``; empty otherwise)."""
+        return self.belief_source.own_filters
 
     def _observe(self, infos: dict[str, dict[str, Any]]) -> None:
-        if self.belief_mode != "own":
-            return
-        if self._fresh:  # reset() takes no reading; the env's shared PF does not update either
-            self._fresh = False
-            return
-        positions = self.env.robot_positions
-        for i, (pf, rng) in enumerate(zip(self.own_beliefs, self._own_rngs, strict=True)):
-            reading = bool(infos.get(self.agents[i], {}).get("reading", False))
-            pf.step(positions[i : i + 1], np.array([reading]), self.env.sensor, rng)
+        self.belief_source.observe(infos)
+
+    # ------------------------------------------------------------------ particles
 
     def _pool(self, pf: ParticleFilter) -> NDArray[np.intp]:
         """Indices of the particles planned and allocated on: all, or with ``reachable_only``
@@ -372,49 +366,58 @@ class EntropyPlannerPolicy(ScriptedPolicy):
 
     def _particles(self, i: int) -> tuple[ParticleFilter, FloatArray, FloatArray]:
         """The filter robot i plans on and the positions and weights of its particles there."""
-        if self.belief_mode == "own":
-            pf = self.own_beliefs[i]
-            idx = self._pool(pf)
-        elif self.allocation == "none":
-            pf = self.env.beliefs[i]
-            idx = self._pool(pf)
+        if self.allocator.allocates:
+            pf, idx = self._allocated_on[i], self._subsets[i]
         else:
-            pf = self._allocated_on[i]
-            idx = self._subsets[i]
+            pf = self.belief_source.planning_filter(i)
+            idx = self._pool(pf)
         return pf, pf.positions[idx], pf.weights[idx]
 
     def _allocate(self, robots: list[int]) -> None:
         """Each robot's subset of the belief it allocates on, dividing among the team it
         believes alive (shared belief, no failures: the paper's one division for all)."""
         for i in robots:
-            pf = self._allocation_belief(i)
-            pool = self._last_pool = self._pool(pf)
-            pos, w = pf.positions[pool], pf.weights[pool]
+            pf = self.belief_source.allocation_filter(i)
+            pool = self._pool(pf)
+            mine = self.allocator.subset(self.env, i, pf.positions[pool], pf.weights[pool])
             self._allocated_on[i] = pf
-            if self.allocation == "dwaa":
-                m, rank = believed_team(self.env, i)
-                mine = allocate(pos, w, m, rank, self.p_ini, self.p_end, self.variant)
-                self._subsets[i] = pool[mine]
-            elif self.allocation == "fixed_area":
-                assert self._bounds is not None
-                owners = fixed_area_owners(pos, self._bounds, self.p_ini, self.p_end)
-                self._subsets[i] = pool[owners == i]
+            self._subsets[i] = pool[mine]
 
-    def _allocation_belief(self, i: int) -> ParticleFilter:
-        """The belief robot i allocates on: its own, or the agreed snapshot (the remedy)."""
-        if self.allocate_on == "agreed":
-            return self.env.agreed_belief(i)
-        return self.env.beliefs[i]
+    def _count_overlap(self, robots: list[int]) -> None:
+        """Particles claimed twice and left out at this round. On one common belief: by the
+        allocator, over its pool. On beliefs that differ (decentralised): the oracle's particles
+        in map cells claimed by two robots or by none, and the share of claimed cells claimed
+        twice."""
+        if not robots:
+            return
+        if self.belief_source.common:
+            pf = self.env.belief
+            pool = self._pool(pf)
+            twice, nobody = self.allocator.overlap(robots, pf.positions[pool], pf.weights[pool])
+        else:
+            partitions = []
+            for i in robots:
+                pf = self._allocated_on[i]
+                pool = self._pool(pf)
+                partitions.append((pf.positions[pool], np.isin(pool, self._subsets[i])))
+            oracle = self.env.belief
+            twice, nobody, share = overlap_against_oracle(
+                partitions, oracle.positions[self._pool(oracle)], self.env.floorplan
+            )
+            self.overlap_shares.append(share)
+        self.overlaps.append(twice)
+        self.unassigned.append(nobody)
+
+    # ------------------------------------------------------------------ planning
 
     def _plan_team(self, positions: FloatArray) -> None:
-        if self.allocation != "none" and self.belief_mode == "shared":
+        alloc_ms = 0.0  # [ms] per robot, counted into each robot's planning time
+        if self.allocator.allocates:
             t0 = time.perf_counter()
             robots = [i for i in range(self.n_robots) if self.env.alive[i]]
             self._allocate(robots)
             alloc_ms = 1e3 * (time.perf_counter() - t0) / max(1, len(robots))
             self._count_overlap(robots)
-        else:
-            alloc_ms = 0.0
         for i in range(self.n_robots):
             if not self.env.alive[i]:
                 continue
@@ -423,32 +426,8 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             self.plan_ms.append(alloc_ms + 1e3 * (time.perf_counter() - t0))
             self._set_path(i, path)
 
-    def _count_overlap(self, robots: list[int]) -> None:
-        """Particles claimed twice and left out at this round. On one common belief: indices of
-        it. On beliefs that differ (decentralised): the oracle's particles in map cells claimed
-        by two robots or by none, and the share of claimed cells claimed twice."""
-        filters = [self._allocated_on[i] for i in robots]
-        if all(pf is self.env.belief for pf in filters):
-            claims = np.zeros(self.env.belief.n_particles, dtype=np.int64)
-            for i in robots:
-                claims[self._subsets[i]] += 1
-            self.overlaps.append(int((claims > 1).sum()))
-            self.unassigned.append(int((claims[self._last_pool] == 0).sum()))
-            return
-        partitions = []
-        for pf, i in zip(filters, robots, strict=True):
-            pool = self._pool(pf)
-            partitions.append((pf.positions[pool], np.isin(pool, self._subsets[i])))
-        oracle = self.env.belief
-        twice, nobody, share = overlap_against_oracle(
-            partitions, oracle.positions[self._pool(oracle)], self.env.floorplan
-        )
-        self.overlaps.append(twice)
-        self.unassigned.append(nobody)
-        self.overlap_shares.append(share)
-
     def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
-        if self.allocation != "none" and self.belief_mode == "shared":
+        if self.allocator.allocates:
             self._allocate([i])
         return self._plan_path(i, positions)
 
@@ -475,13 +454,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
 
     def _route_to_mass(self, start: FloatArray, pts: FloatArray, w: FloatArray) -> FloatArray:
         """Grid route to the particle of the subset with the best weight-to-distance ratio."""
-        d = self.routes.distances_from(start)
-        cells = np.clip(
-            ((pts - self.routes.centers[0]) / self.routes.cell + 0.5).astype(int),
-            0,
-            [self.routes.cols - 1, self.routes.rows - 1],
-        )
-        dist = d[cells[:, 1] * self.routes.cols + cells[:, 0]]
+        dist = self.routes.route_lengths(start, pts)
         reachable = np.isfinite(dist) & (w > 0)
         if not reachable.any():  # e.g. all mass behind a barrier: get as close as possible
             goal = pts[int(np.argmax(w))]
@@ -490,30 +463,69 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             goal = pts[int(np.argmax(score))]
         return np.vstack([start, self.routes.route(start, goal)])
 
+    # ------------------------------------------------------------------ output
+
     def _owners(self) -> NDArray[np.int64] | None:
-        if self.belief_mode == "own" or any(pf is not self.env.belief for pf in self.env.beliefs):
+        if not self.belief_source.common:
             return None  # owners are drawn on the shared belief only
-        n = self.env.belief.n_particles
-        if self.allocation == "none":
-            return np.full(n, -1, dtype=np.int64)
+        owners = np.full(self.env.belief.n_particles, -1, dtype=np.int64)
+        if not self.allocator.allocates:
+            return owners
         self._allocate(list(range(self.n_robots)))  # indices change at every resampling
-        owners = np.full(n, -1, dtype=np.int64)
         for i in reversed(range(self.n_robots)):
             owners[self._subsets[i]] = i
         return owners
 
     def metrics(self) -> dict[str, Any]:
         out = super().metrics()
-        allocates = self.allocation != "none" and self.belief_mode == "shared"
+        allocates = self.allocator.allocates
         # None where nothing is allocated (pf_nodwaa, nopf_nodwaa): "0 overlap" would mislead
         out["max_overlap_particles"] = max(self.overlaps, default=0) if allocates else None
         out["unassigned_particles"] = max(self.unassigned, default=0) if allocates else None
-        if allocates and any(pf is not self.env.belief for pf in self.env.beliefs):
+        if allocates and not self.belief_source.common:
             out["max_overlap_map_share"] = max(self.overlap_shares, default=0.0)
             out["mean_overlap_map_share"] = (
                 float(np.mean(self.overlap_shares)) if self.overlap_shares else 0.0
             )
         return out
+
+
+def _check_planner_options(
+    allocation: str, belief: str, variant: str, horizon: int, allocate_on: str
+) -> None:
+    """Each option one of its values, before anything is built."""
+    if allocation not in ("dwaa", "none", "fixed_area"):
+        raise ValueError(f"allocation must be 'dwaa', 'none' or 'fixed_area', got {allocation!r}")
+    if belief not in ("shared", "own"):
+        raise ValueError(f"belief must be 'shared' or 'own', got {belief!r}")
+    if variant not in ("paper", "consistent"):
+        raise ValueError(f"variant must be 'paper' or 'consistent', got {variant!r}")
+    if not isinstance(horizon, int) or horizon < 1:
+        raise ValueError(
+            f"horizon (the maximum path size K) must be an integer >= 1, got {horizon!r}"
+        )
+    if allocate_on not in ("own", "agreed"):
+        raise ValueError(f"allocate_on must be 'own' or 'agreed', got {allocate_on!r}")
+
+
+def _tree_config(
+    tree: RRTStarConfig,
+    horizon: int,
+    step: float | None,
+    n_iterations: int | None,
+    particle_bias: float | None,
+) -> RRTStarConfig:
+    """A profile's tree with the policy's horizon and any of its explicit options."""
+    step = tree.step if step is None else step
+    return dataclasses.replace(
+        tree,
+        horizon=horizon,
+        step=step,
+        # a profile's near radius is a multiple of its step: it scales with a step given
+        near_radius=None if tree.near_radius is None else tree.near_radius * step / tree.step,
+        n_iterations=tree.n_iterations if n_iterations is None else n_iterations,
+        particle_bias=tree.particle_bias if particle_bias is None else particle_bias,
+    )
 
 
 class LawnmowerPolicy(ScriptedPolicy):
@@ -529,18 +541,17 @@ class LawnmowerPolicy(ScriptedPolicy):
     ) -> None:
         if not lane_spacing > 0:
             raise ValueError(f"lane_spacing must be > 0 [m], got {lane_spacing}")
-        base = env.unwrapped
         self.lane_spacing = lane_spacing
-        self.radius = base.config.robots.radius
-        self.routes = GridRoutes(base.floorplan, self.radius)
-        coord = base.config.coordination
-        p_ini, p_end = np.array(coord.p_ini), np.array(coord.p_end)
-        axis = (p_end - p_ini) / np.linalg.norm(p_end - p_ini)
-        free = self.routes.centers[self.routes.free]
-        bounds = fixed_area_bounds(free, base.n_robots, p_ini, p_end)
-        owners = fixed_area_owners(free, bounds, p_ini, p_end)
-        self.sweeps = [self._sweep(free[owners == i], p_ini, axis) for i in range(base.n_robots)]
         super().__init__(env, seed, replan_period_s=1e9, **kw)
+
+    def _setup(self) -> None:
+        axis = (self.p_end - self.p_ini) / np.linalg.norm(self.p_end - self.p_ini)
+        free = self.routes.centers[self.routes.free]
+        bounds = fixed_area_bounds(free, self.n_robots, self.p_ini, self.p_end)
+        owners = fixed_area_owners(free, bounds, self.p_ini, self.p_end)
+        self.sweeps = [
+            self._sweep(free[owners == i], self.p_ini, axis) for i in range(self.n_robots)
+        ]
 
     def _sweep(self, cells: FloatArray, origin: FloatArray, axis: FloatArray) -> FloatArray:
         if len(cells) == 0:
@@ -609,14 +620,9 @@ class GreedyPolicy(ScriptedPolicy):
         replan_period_s: float = 2.0,
         **kw: Any,
     ) -> None:
-        base = env.unwrapped
-        self.cluster = cluster
-        self.distance_scale = distance_scale
+        self.cluster = cluster  # [m]
+        self.distance_scale = distance_scale  # [m]
         self.allocate_particles = allocate_particles
-        self.radius = base.config.robots.radius
-        self.routes = GridRoutes(base.floorplan, self.radius)
-        coord = base.config.coordination
-        self.p_ini, self.p_end = np.array(coord.p_ini), np.array(coord.p_end)
         super().__init__(env, seed, replan_period_s=replan_period_s, **kw)
 
     def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
@@ -634,13 +640,7 @@ class GreedyPolicy(ScriptedPolicy):
         uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
         mass = np.bincount(inverse.ravel(), weights=w)
         centres = np.array([pts[inverse.ravel() == k].mean(axis=0) for k in range(len(uniq))])
-        d = self.routes.distances_from(positions[i])
-        grid = np.clip(
-            ((centres - self.routes.centers[0]) / self.routes.cell + 0.5).astype(int),
-            0,
-            [self.routes.cols - 1, self.routes.rows - 1],
-        )
-        dist = d[grid[:, 1] * self.routes.cols + grid[:, 0]]
+        dist = self.routes.route_lengths(positions[i], centres)
         dist = np.where(np.isfinite(dist), dist, np.hypot(*(centres - positions[i]).T) * 10)
         best = centres[int(np.argmax(mass / (1.0 + dist / self.distance_scale)))]
         return np.vstack([self.routes.route(positions[i], best)[1:], best])

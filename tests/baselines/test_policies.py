@@ -24,6 +24,7 @@ from acp_env.rollout import run_episode
 from baselines.allocation import consistent_owners, fixed_area_bounds, fixed_area_owners
 from baselines.policies import EntropyPlannerPolicy, LawnmowerPolicy
 from baselines.rrt_star import plan
+from baselines.strategies import FixedAreaAllocator
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -494,7 +495,8 @@ def test_fixed_area_subsets_are_the_particles_in_each_region(scenario: str) -> N
             n_checked += 1
         observations, _, _, _, infos = env.step(actions)
     assert n_checked >= 2
-    np.testing.assert_array_equal(policy._bounds, bounds)  # fixed: never recut
+    assert isinstance(policy.allocator, FixedAreaAllocator)
+    np.testing.assert_array_equal(policy.allocator.bounds, bounds)  # fixed: never recut
 
 
 # ---------------------------------------------------------------------------- rendering
@@ -657,5 +659,5 @@ def test_reachable_only_falls_back_to_every_particle_when_none_is_reachable() ->
     policy.reset(seed=0)
     belief = env.unwrapped.belief
     belief.set_particles(np.column_stack([np.linspace(20.5, 22.1, 50), np.zeros(50)]))
-    positions, weights = policy._particles(0)
+    _, positions, weights = policy._particles(0)
     assert len(positions) == 50 and weights.sum() == pytest.approx(1.0)
