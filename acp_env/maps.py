@@ -204,10 +204,30 @@ class FloorPlan:
         return walls
 
     def _build_rasters(self) -> None:
+        """The point-test tables (free rectangles per cell, fast-path labels) and the rasters
+        (valid, accessible, clearance), all read-only: one floor plan serves every env on it."""
+        ids = self._free_rect_ids()
+        self._cell_ids = ids.reshape(2, -1)
+        label = self._fast_path_labels(ids)
+        self._cell_label = label.reshape(-1).astype(np.intp)
+        self._cell_label16 = label.reshape(-1)  # the same labels, cache-friendly for kernels
+        self._cell_blocks = self._block_labels(label)
+        # read-only before the first point test: the kernels see one array type
+        for table in (
+            self._cell_label,
+            self._cell_label16,
+            self._cell_blocks,
+            self._cell_ids,
+            self._free_bounds,
+        ):
+            table.flags.writeable = False
+        self._build_region_rasters()
+
+    def _free_rect_ids(self) -> NDArray[np.int16]:
+        """(2, rows, cols) int16: up to two free rectangles overlapping each cell with positive
+        area, -1 for none; more than two is a :class:`ScenarioError`."""
         rows, cols = self.shape
         cs = self.cell_size
-        n_free = len(self.free_rects)
-        # up to two free rectangles overlapping each cell with positive area, -1 for none
         ids = np.full((2, rows, cols), -1, dtype=np.int16)
         for k, r in enumerate(self.free_rects):
             c0 = max(math.floor((r.x0 - self.origin[0]) / cs + 1e-9), 0)
@@ -224,10 +244,15 @@ class FloorPlan:
                 )
             block[1][second_free] = k
             block[0][first_free] = k
-        assert n_free < np.iinfo(np.int16).max
-        self._cell_ids = ids.reshape(2, -1)
-        # fast path: k where the cell lies wholly inside free rectangle k, -1 where it touches no
-        # free rectangle (wall), -2 where a rectangle edge cuts it (tested exactly per point)
+        assert len(self.free_rects) < np.iinfo(np.int16).max
+        return ids
+
+    def _fast_path_labels(self, ids: NDArray[np.int16]) -> NDArray[np.int16]:
+        """(rows, cols) int16: k where the cell lies wholly inside free rectangle k, -1 where it
+        touches no free rectangle (wall), -2 where a rectangle edge cuts it (tested exactly per
+        point). A raster border that is not wall is a :class:`ScenarioError`."""
+        rows, cols = self.shape
+        cs = self.cell_size
         interior = np.zeros((rows, cols), dtype=bool)
         for r in self.free_rects:
             c0 = math.ceil((r.x0 - self.origin[0]) / cs - 1e-9)
@@ -240,33 +265,20 @@ class FloorPlan:
             if np.any(edge != -1):
                 raise ScenarioError("map: the raster border must be wall")
         label[interior & (ids[1] < 0)] = ids[0][interior & (ids[1] < 0)]
-        self._cell_label = label.reshape(-1).astype(np.intp)
-        self._cell_label16 = label.reshape(-1)  # the same labels, cache-friendly for kernels
-        self._cell_blocks = self._block_labels(label)
-        # read-only before the first point test: the kernels see one array type
-        for table in (
-            self._cell_label,
-            self._cell_label16,
-            self._cell_blocks,
-            self._cell_ids,
-            self._free_bounds,
-        ):
-            table.flags.writeable = False
+        return label
+
+    def _build_region_rasters(self) -> None:
+        """``valid``, ``accessible`` (rows, cols) bool and ``clearance`` (rows, cols) float32
+        [m] at the cell centres, and the valid and accessible areas [m²]."""
+        rows, cols = self.shape
         centres = self.cell_centers().reshape(-1, 2)
         self.valid = self.is_valid(centres).reshape(rows, cols)
         self.accessible = self.is_accessible(centres).reshape(rows, cols)
-        self.clearance = (ndimage.distance_transform_edt(self.accessible) * cs).astype(np.float32)
+        self.clearance = (ndimage.distance_transform_edt(self.accessible) * self.cell_size).astype(
+            np.float32
+        )
         # one floor plan is shared by every env on the same map: its rasters are read-only
-        for raster in (
-            self.valid,
-            self.accessible,
-            self.clearance,
-            self._cell_label,
-            self._cell_label16,
-            self._cell_ids,
-            self._free_bounds,
-            self._free_accessible,
-        ):
+        for raster in (self.valid, self.accessible, self.clearance, self._free_accessible):
             raster.flags.writeable = False
         self.accessible_area = float(
             sum(r.area for r, ok in zip(self.free_rects, self._free_accessible, strict=True) if ok)

@@ -1,4 +1,11 @@
-"""The ``acp eval`` and ``acp plot`` subcommands, registered through ``acp_env.commands``."""
+"""The ``acp eval`` and ``acp plot`` subcommands, registered through ``acp_env.commands``.
+
+Exit status of ``acp eval``: 0 every episode ran, 1 some episodes failed (recorded with
+``status=error``), 2 bad input (one message naming what was wrong, including a ``--out`` folder
+another run holds), 3 the machine failed (disk, a worker, the Ray cluster),
+130 interrupted (every row written is kept; ``--resume`` runs the rest). ``acp plot DIR``
+redraws the summary and the plots of a results folder from its files alone.
+"""
 
 from __future__ import annotations
 
@@ -103,6 +110,13 @@ def _add_eval(sub: Any) -> None:
     )
     p.add_argument("experiment", help="experiment YAML path or shipped name (e.g. smoke)")
     p.add_argument("--out", required=True, metavar="DIR", help="results folder")
+    _add_backend_options(p)
+    _add_results_options(p)
+    p.set_defaults(func=cmd_eval)
+
+
+def _add_backend_options(p: Any) -> None:
+    """Where the episodes run: ``--workers``, ``--backend``, ``--address``."""
     p.add_argument(
         "--workers",
         type=int,
@@ -122,6 +136,10 @@ def _add_eval(sub: Any) -> None:
         metavar="ADDR",
         help="Ray cluster address (default: start a local Ray)",
     )
+
+
+def _add_results_options(p: Any) -> None:
+    """What the run keeps and writes: resuming, traces, plots, the episode timeout."""
     p.add_argument(
         "--resume",
         action="store_true",
@@ -152,7 +170,6 @@ def _add_eval(sub: Any) -> None:
         "(overrides the experiment's episode_wall_time_s)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_eval)
 
 
 def _add_plot(sub: Any) -> None:

@@ -353,34 +353,44 @@ def run_experiment(
     t_start = time.perf_counter()
     check_workers(workers, backend)
     config, specs, text = prepare(experiment, base_dir)
+    specs = _with_run_overrides(specs, traces, episode_wall_time_s)
+    options = _RunOptions(workers, backend, address, resume, retry_errors, progress, episode_fn)
+    out = Path(out_dir)
+    make_results_folder(out)
+    with lock_folder(out):
+        # nothing is written before the folder is ours and the backend is up
+        report = _run_locked(config, specs, text, out, options, t_start)
+        if finish:
+            finish_results(out, config, specs, progress)
+    report.wall_time_s = time.perf_counter() - t_start
+    return report
+
+
+@dataclass(frozen=True)
+class _RunOptions:
+    """The arguments of :func:`run_experiment` that say how the episodes run."""
+
+    workers: int | None
+    backend: str
+    address: str | None
+    resume: bool
+    retry_errors: bool
+    progress: bool
+    episode_fn: EpisodeFn
+
+
+def _with_run_overrides(
+    specs: list[EpisodeSpec], traces: bool | None, episode_wall_time_s: float | None
+) -> list[EpisodeSpec]:
+    """``specs`` with the command line's ``--traces`` and ``--episode-timeout`` (neither
+    changes an episode id)."""
     if traces is not None:
         specs = [dataclasses.replace(s, traces=traces) for s in specs]
     if episode_wall_time_s is not None:
         if not episode_wall_time_s > 0:
             raise ValueError(f"--episode-timeout must be > 0 s, got {episode_wall_time_s}")
         specs = [dataclasses.replace(s, wall_time_limit_s=episode_wall_time_s) for s in specs]
-    out = Path(out_dir)
-    make_results_folder(out)
-    with lock_folder(out):
-        # nothing is written before the folder is ours and the backend is up
-        report = _run_locked(
-            config,
-            specs,
-            text,
-            out,
-            workers,
-            backend,
-            address,
-            resume,
-            retry_errors,
-            progress,
-            episode_fn,
-            t_start,
-        )
-        if finish:
-            finish_results(out, config, specs, progress)
-    report.wall_time_s = time.perf_counter() - t_start
-    return report
+    return specs
 
 
 def check_workers(workers: int | None, backend: str) -> None:
@@ -415,84 +425,25 @@ def _run_locked(
     specs: list[EpisodeSpec],
     text: str,
     out: Path,
-    workers: int | None,
-    backend: str,
-    address: str | None,
-    resume: bool,
-    retry_errors: bool,
-    progress: bool,
-    episode_fn: EpisodeFn,
+    options: _RunOptions,
     t_start: float,
 ) -> RunReport:
-    """The run proper, in a folder this process holds the lock of."""
+    """The run proper, in a folder this process holds the lock of: the episodes not yet done,
+    with one entry in ``meta.json`` that records how far the run got, whatever stops it."""
     columns = columns_for(config.grid)
-    done_ids, repaired = _existing(out, columns, resume, retry_errors)
-    if repaired:
-        print(
-            f"acp eval: dropped {repaired} partly written row(s) from {out / EPISODES_FILE}; "
-            "those episodes run again",
-            file=sys.stderr,
-        )
-    ids = {s.episode_id for s in specs}
-    stale = len(done_ids - ids)
-    if stale:
-        print(
-            f"acp eval: {stale} row(s) in {out / EPISODES_FILE} are not episodes of this "
-            "experiment (it changed since); they are kept there but left out of the "
-            "summary and the plots",
-            file=sys.stderr,
-        )
-    todo = [s for s in specs if s.episode_id not in done_ids]
-    already = len(specs) - len(todo)
-
+    todo = _episodes_to_run(out, columns, specs, options)
+    report = RunReport(out, len(specs), len(specs) - len(todo), 0, 0)
     # the backend comes up before anything is written (an unreachable Ray fails first), and
     # only if there is something to run
-    with backend_session(backend if todo else "local", workers, address):
+    with backend_session(options.backend if todo else "local", options.workers, options.address):
         write_text_atomic(out / "experiment.yaml", text)
         meta = _meta(out, config, text, columns, [s.episode_id for s in specs])
-        run_entry: dict[str, Any] = {
-            "started": _now(),
-            "backend": backend,
-            "address": address,
-            "workers": workers or (default_workers() if backend == "local" else None),
-            "to_run": len(todo),
-            "ran": 0,
-            "failed": 0,
-            "finished": None,
-            "interrupted": False,
-        }
+        run_entry = _run_entry(options, len(todo))
         meta["runs"].append(run_entry)
         _write_json(out / "meta.json", meta)
-
-        report = RunReport(out, len(specs), already, 0, 0)
-        bar = _progress(len(specs), already, progress)
         try:
-            with _sigterm_as_interrupt(), EpisodeLog(out / EPISODES_FILE, columns) as log:
-                outcomes = run_specs(todo, episode_fn, backend, workers, address)
-                try:
-                    for outcome in outcomes:
-                        _save_trace(out, outcome)  # first, so that a row's trace is always there
-                        log.write(outcome.row)
-                        report.ran += 1
-                        if outcome.row.get("status") != "ok":
-                            report.failed += 1
-                            bar.write(
-                                f"episode {outcome.row.get('episode_id')} "
-                                f"({outcome.row.get('scenario')}, {outcome.row.get('method')}, "
-                                f"seed {outcome.row.get('seed')}) failed: "
-                                f"{outcome.row.get('message')}"
-                            )
-                        bar.set_postfix(failed=report.failed, refresh=False)
-                        bar.update(1)
-                finally:
-                    close = getattr(outcomes, "close", None)
-                    if close is not None:
-                        close()
-        except KeyboardInterrupt:
-            report.interrupted = True
-            raise RunInterrupted(report) from None
+            _run_episodes(todo, out, columns, options, report)
         finally:
-            bar.close()
             report.wall_time_s = time.perf_counter() - t_start
             run_entry.update(
                 ran=report.ran,
@@ -503,6 +454,92 @@ def _run_locked(
             with contextlib.suppress(OSError):  # e.g. a full disk: do not hide the first error
                 _write_json(out / "meta.json", meta)
     return report
+
+
+def _episodes_to_run(
+    out: Path, columns: list[str], specs: list[EpisodeSpec], options: _RunOptions
+) -> list[EpisodeSpec]:
+    """The specs whose rows ``episodes.csv`` does not hold yet (after repairing it); says on
+    stderr what repair dropped and which rows belong to no episode of this experiment."""
+    done_ids, repaired = _existing(out, columns, options.resume, options.retry_errors)
+    if repaired:
+        print(
+            f"acp eval: dropped {repaired} partly written row(s) from {out / EPISODES_FILE}; "
+            "those episodes run again",
+            file=sys.stderr,
+        )
+    stale = len(done_ids - {s.episode_id for s in specs})
+    if stale:
+        print(
+            f"acp eval: {stale} row(s) in {out / EPISODES_FILE} are not episodes of this "
+            "experiment (it changed since); they are kept there but left out of the "
+            "summary and the plots",
+            file=sys.stderr,
+        )
+    return [s for s in specs if s.episode_id not in done_ids]
+
+
+def _run_entry(options: _RunOptions, to_run: int) -> dict[str, Any]:
+    """This run's entry of ``meta.json``, before any episode ran."""
+    local = options.backend == "local"
+    return {
+        "started": _now(),
+        "backend": options.backend,
+        "address": options.address,
+        "workers": options.workers or (default_workers() if local else None),
+        "to_run": to_run,
+        "ran": 0,
+        "failed": 0,
+        "finished": None,
+        "interrupted": False,
+    }
+
+
+def _run_episodes(
+    todo: list[EpisodeSpec],
+    out: Path,
+    columns: list[str],
+    options: _RunOptions,
+    report: RunReport,
+) -> None:
+    """Run ``todo`` on the backend, appending each row as it arrives; Ctrl-C or SIGTERM stops
+    the run with :class:`RunInterrupted` (the rows written stay)."""
+    bar = _progress(report.total, report.already_done, options.progress)
+    try:
+        with _sigterm_as_interrupt(), EpisodeLog(out / EPISODES_FILE, columns) as log:
+            outcomes = run_specs(
+                todo, options.episode_fn, options.backend, options.workers, options.address
+            )
+            try:
+                for outcome in outcomes:
+                    _record(outcome, out, log, report, bar)
+            finally:
+                close = getattr(outcomes, "close", None)
+                if close is not None:
+                    close()
+    except KeyboardInterrupt:
+        report.interrupted = True
+        raise RunInterrupted(report) from None
+    finally:
+        bar.close()
+
+
+def _record(
+    outcome: EpisodeOutcome, out: Path, log: EpisodeLog, report: RunReport, bar: Any
+) -> None:
+    """One finished episode: its trace, then its row; a failure is said on the bar."""
+    _save_trace(out, outcome)  # first, so that a row's trace is always there
+    log.write(outcome.row)
+    report.ran += 1
+    row = outcome.row
+    if row.get("status") != "ok":
+        report.failed += 1
+        bar.write(
+            f"episode {row.get('episode_id')} ({row.get('scenario')}, {row.get('method')}, "
+            f"seed {row.get('seed')}) failed: {row.get('message')}"
+        )
+    bar.set_postfix(failed=report.failed, refresh=False)
+    bar.update(1)
 
 
 def finish_results(
