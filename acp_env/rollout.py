@@ -1,4 +1,13 @@
-"""Run one episode of a policy in an env: the loop shared by the CLI and the evaluation runner."""
+"""Run one episode of a policy in an env: the loop shared by the CLI and the evaluation runner.
+
+Contract of :func:`run_episode`: the env and the policy are reset with the same seed, so the same
+seed gives the same episode bit for bit (in-process and across processes); the policy sees only
+the live agents' observations and infos; the loop ends when ``env.agents`` is empty (termination,
+truncation or every robot failed). The result's ``metrics`` are the env's
+``episode_metrics()``, then ``wall_time_s`` [s] (the stepping loop only, set-up excluded), then
+the policy's ``metrics()`` if it has one, then ``team_return`` (the sum over steps of the mean
+reward of the robots acting).
+"""
 
 from __future__ import annotations
 

@@ -4,9 +4,8 @@
 ``acp_env.benchmarks`` entry-point group so that ``acp bench`` runs it.
 
 The workload is the ``smoke`` experiment (two_rooms, 2 robots, 300 particles, random and
-pf_dwaa with K = 10) with more seeds and 60 s episodes (300 env steps; about 0.05 s for random
-and 0.4 s for pf_dwaa on one core), so that the episodes, not the start-up, dominate;
-``eval_startup_s`` gives the fixed cost apart.
+pf_dwaa with K = 10) with more seeds and 60 s episodes (300 env steps), so that the episodes,
+not the start-up, dominate; ``eval_startup_s`` gives the fixed cost apart.
 
 ==========================  =========  ===========================================================
 name                        unit       what
