@@ -22,6 +22,7 @@ LONGER = {
         "pf_predict_pairs",
         "sample_readings",
     },
+    "baselines/_kernels/rrt.py": {"_choose_parent", "_rewire", "grow"},
     # being split by issue 9 (RRT* as sample → nearest → steer → choose parent → rewire)
     "baselines/rrt_star.py": {"plan"},
     # the benchmark harness's suites (issue 9) and the numpy DWAA's Algorithm 1 (issue 10)
