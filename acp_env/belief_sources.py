@@ -22,13 +22,13 @@ episode metrics of its mode. ``belief.mode`` chooses:
 
 from __future__ import annotations
 
-from typing import Protocol
+from abc import ABC, abstractmethod
 
 import numpy as np
 from numpy.typing import NDArray
 
 from acp_env.belief import ParticleFilter
-from acp_env.comms import COUNTERS, Network, steps_of
+from acp_env.comms import COUNTERS, Message, Network, steps_of
 from acp_env.config import ScenarioConfig
 from acp_env.fusion import FusionStrategy, ReadingsFusion, clone_filter, make_fusion
 from acp_env.maps import FloorPlan
@@ -40,12 +40,22 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 
-class BeliefSource(Protocol):
-    """What the env needs from a belief mode."""
+class BeliefSource(ABC):
+    """What the env needs from a belief mode; the defaults are the shared mode's answers.
 
-    filters: list[ParticleFilter]  # the filter robot i plans and is rewarded on
-    shared: bool  # True: every entry of ``filters`` is the oracle
+    ``filters[i]`` is the filter robot i plans and is rewarded on; ``shared`` is True when every
+    entry of ``filters`` is the oracle ``oracle`` (the env's ``belief``).
+    """
 
+    shared: bool
+
+    def __init__(self, oracle: ParticleFilter, sensor: RFIDSensor, n_robots: int) -> None:
+        self.oracle = oracle
+        self.sensor = sensor
+        self.filters: list[ParticleFilter] = [oracle] * n_robots
+        self._alive = np.ones(n_robots, dtype=bool)
+
+    @abstractmethod
     def step(
         self,
         step: int,
@@ -54,38 +64,37 @@ class BeliefSource(Protocol):
         alive: BoolArray,
         rng: np.random.Generator,
     ) -> None:
-        """One filter iteration of step ``step`` (0-based) with the live robots' readings."""
-        ...
+        """One filter iteration of step ``step`` (0-based) with the live robots' readings
+        (``readings``, ``alive`` (m,) bool; ``positions`` (m, 2) [m])."""
 
     def believed_alive(self, i: int) -> BoolArray:
         """(m,) bool: the teammates robot i believes are working (itself included)."""
-        ...
+        return self._alive.copy()
+
+    def same_as_oracle(self) -> BoolArray:
+        """(m,) bool: whose filter is known to equal the oracle's now, bit for bit (the env
+        then reuses the oracle's summaries and raster instead of recomputing them)."""
+        return np.ones(len(self.filters), dtype=bool)
 
     def agreed_belief(
         self, i: int, every_s: float = 1.0, lag_s: float | None = None
     ) -> ParticleFilter:
         """A belief robot i expects its teammates to hold too (for allocation)."""
-        ...
+        return self.filters[i]
 
     def agent_info(self, i: int) -> dict[str, int]:
         """Extra per-step infos of robot i (numbers only; a fixed key set per mode)."""
-        ...
+        return {}
 
     def metrics(self) -> dict[str, int]:
         """Extra episode metrics (numbers only)."""
-        ...
+        return {}
 
 
-class SharedBeliefs:
+class SharedBeliefs(BeliefSource):
     """The paper's shared filter; teammates' failures are known at once."""
 
     shared = True
-
-    def __init__(self, oracle: ParticleFilter, sensor: RFIDSensor, n_robots: int) -> None:
-        self.oracle = oracle
-        self.sensor = sensor
-        self.filters = [oracle] * n_robots
-        self._alive = np.ones(n_robots, dtype=bool)
 
     def step(
         self,
@@ -101,22 +110,8 @@ class SharedBeliefs:
         else:
             self.oracle.step(positions[alive], readings[alive], self.sensor, rng)
 
-    def believed_alive(self, i: int) -> BoolArray:
-        return self._alive.copy()
 
-    def agreed_belief(
-        self, i: int, every_s: float = 1.0, lag_s: float | None = None
-    ) -> ParticleFilter:
-        return self.oracle
-
-    def agent_info(self, i: int) -> dict[str, int]:
-        return {}
-
-    def metrics(self) -> dict[str, int]:
-        return {}
-
-
-class DecentralisedBeliefs:
+class DecentralisedBeliefs(BeliefSource):
     """One filter per robot over the simulated network, beside the oracle (see module doc)."""
 
     shared = False
@@ -131,8 +126,7 @@ class DecentralisedBeliefs:
     ) -> None:
         m, dt = config.robots.count, config.episode.dt
         comms = config.comms
-        self.oracle = oracle
-        self.sensor = sensor
+        super().__init__(oracle, sensor, m)
         self.dt = dt  # [s]
         seed = int(rng.integers(2**63))  # the only draw at reset: the filters' noise stream
         self.oracle_rng = np.random.default_rng(seed)
@@ -147,11 +141,19 @@ class DecentralisedBeliefs:
             self.network,
             steps_of(comms.window, dt),
             comms.bandwidth,
+            comms.cell,
         )
+        if isinstance(self.fusion, ReadingsFusion):
+            self.fusion.attach_oracle(oracle, self.oracle_rng)
         self.timeout_steps = steps_of(comms.timeout, dt)
         self._heard = np.zeros((m, m), dtype=np.int64)  # [j, i]: last step j heard from i
-        self._alive = np.ones(m, dtype=bool)
         self._step = -1  # the last step run (-1: none yet, the filters hold the prior)
+        # liveness "in_range": per [j, k], the step and place of j's latest news of k (the
+        # starts at first), and the steps since then that j spent within reach of that place
+        self.liveness = comms.liveness
+        self._news_step = np.full((m, m), -1, dtype=np.int64)
+        self._news_xy = np.broadcast_to(np.array(config.robots.starts[:m], float), (m, m, 2)).copy()
+        self._silent = np.zeros((m, m), dtype=np.int64)
 
     def step(
         self,
@@ -165,12 +167,47 @@ class DecentralisedBeliefs:
         self._step = step
         self.network.new_step()
         self.oracle.step(positions[alive], readings[alive], self.sensor, self.oracle_rng)
-        for msg in self.fusion.step(step, positions, readings, alive, rng):
+        delivered = self.fusion.step(step, positions, readings, alive, rng)
+        for msg in delivered:
             self._heard[msg.receiver, msg.sender] = step
+        if self.liveness == "in_range":
+            self._count_silence(step, positions, delivered)
+
+    def _count_silence(self, step: int, positions: FloatArray, delivered: list[Message]) -> None:
+        """Liveness ``in_range``: move each robot's latest news of each teammate (messages,
+        and with ``readings`` the relayed readings, which carry where the teammate was), then
+        count a silent step for every pair whose teammate's last known place is within reach
+        of the robot now (range and walls as the network's links)."""
+        news_step, news_xy = self._news_step.copy(), self._news_xy
+        for msg in delivered:
+            if msg.sent_step >= news_step[msg.receiver, msg.sender]:
+                news_step[msg.receiver, msg.sender] = msg.sent_step
+                news_xy[msg.receiver, msg.sender] = msg.sender_xy
+        if isinstance(self.fusion, ReadingsFusion):
+            for j in range(len(self.filters)):
+                latest, xy = self.fusion.latest_known_xy(j, step)
+                newer = latest > news_step[j]
+                news_step[j, newer] = latest[newer]
+                news_xy[j, newer] = xy[newer]
+        fresh = news_step > self._news_step
+        self._news_step = news_step
+        m = len(positions)
+        here = np.broadcast_to(positions[:, None, :], (m, m, 2)).reshape(-1, 2)
+        reach = self.network.in_reach(here, news_xy.reshape(-1, 2)).reshape(m, m)
+        self._silent = np.where(fresh, 0, self._silent + reach)
+
+    def same_as_oracle(self) -> BoolArray:
+        if isinstance(self.fusion, ReadingsFusion):
+            return self.fusion.in_sync.copy()
+        return np.zeros(len(self.filters), dtype=bool)
 
     def believed_alive(self, i: int) -> BoolArray:
         if self._step < 0:
             return self._alive.copy()
+        if self.liveness == "in_range":
+            believed_in_range: NDArray[np.bool_] = self._silent[i] <= self.timeout_steps
+            believed_in_range[i] = self._alive[i]
+            return believed_in_range
         last = self._heard[i]
         if isinstance(self.fusion, ReadingsFusion):  # relayed readings prove life too
             last = np.maximum(last, self.fusion.latest_known(i, self._step))

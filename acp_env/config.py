@@ -403,9 +403,14 @@ class CommsConfig(_Frozen):
     latency: float = Field(default=0.0, ge=0.0, le=3600.0)  # send to delivery [s]
     drop: float = Field(default=0.0, ge=0.0, le=1.0)  # probability a message is lost
     bandwidth: int = Field(default=100, ge=1, le=1_000_000)  # readings or particles per message
-    fusion: Literal["readings", "particles"] = "readings"
+    fusion: Literal["readings", "particles", "geometric"] = "readings"
+    cell: float = Field(default=2.0, gt=0.0, le=1000.0)  # grid of the geometric fusion [m]
     window: float = Field(default=4.0, ge=0.0, le=3600.0)  # replay window of late readings [s]
     timeout: float = Field(default=3.0, gt=0.0, le=3600.0)  # unheard this long = failed [s]
+    # heard: unheard for `timeout` = failed; in_range: only the silence while the teammate's
+    # last known position is within reach counts (out of range is not taken for failed)
+    liveness: Literal["heard", "in_range"] = "heard"
+    hops: int = Field(default=1, ge=1, le=64)  # links a message may travel (relayed by teammates)
 
 
 class ScenarioConfig(_Frozen):
@@ -446,6 +451,7 @@ class ScenarioConfig(_Frozen):
         for field, cell in (
             ("observation.cell", self.observation.cell),
             ("reward.entropy_cell", self.reward.entropy_cell),
+            ("comms.cell", self.comms.cell),
         ):
             rows, cols = raster_shape(*self.map.extent, cell)
             if rows * cols > MAX_GRID_CELLS:

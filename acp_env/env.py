@@ -496,8 +496,13 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             robot_mass = np.full(self.n_robots, mass)
             robot_entropy = np.full(self.n_robots, entropy)
         else:
-            robot_mass = np.array([pf.accessible_mass() for pf in self.beliefs])
-            robot_entropy = np.array([pf.spatial_entropy(cell) for pf in self.beliefs])
+            same = zip(self._beliefs.same_as_oracle(), self.beliefs, strict=True)
+            robot_mass, robot_entropy = np.array(  # a filter known to be the oracle's: its values
+                [
+                    (mass, entropy) if s else (pf.accessible_mass(), pf.spatial_entropy(cell))
+                    for s, pf in same
+                ]
+            ).T
         return BeliefSummary(mass, entropy, robot_mass, robot_entropy)
 
     def _reward(
@@ -555,8 +560,10 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             self.belief.weights,
         )
         if not self._beliefs.shared:  # each robot sees its own belief (state() the oracle's)
-            for o, pf in zip(obs, self.beliefs, strict=True):
-                o["belief"][0] = self._obs_builder.density(pf.positions, pf.weights)
+            same = self._beliefs.same_as_oracle()  # those already hold the oracle's raster
+            for o, pf, s in zip(obs, self.beliefs, same, strict=True):
+                if not s:
+                    o["belief"][0] = self._obs_builder.density(pf.positions, pf.weights)
         self._state_vectors = np.stack([o["state"] for o in obs])
         self._global_state = None  # built on demand by state()
         return {a: obs[self._index[a]] for a in self.agents}

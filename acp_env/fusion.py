@@ -25,23 +25,44 @@ network (:mod:`acp_env.comms`) decides what arrives, and when. Chosen by ``comms
     some pairs without exchange); a receiver merges them with its own set as an equal-weight
     mixture (own set, and each received set, weigh ``1 / (k + 1)`` for ``k`` received sets) and
     resamples ``N`` particles. Messages older than ``window`` are discarded as late.
+
+``geometric``
+    A third strategy from the literature on fusing beliefs of unknown correlation: the
+    weighted geometric mean of densities (generalised covariance intersection, Mahler 2000;
+    the Kullback–Leibler average of Battistelli & Chisci 2014), which counts information two
+    robots share once, unlike a product, and keeps what a robot ruled out ruled out, unlike the
+    mixture of ``particles`` (a cell any robot has cleared stays near zero). Each robot filters
+    its own readings; every ``period`` it sends the ``bandwidth`` heaviest cells of its belief
+    histogram on a ``comms.cell`` grid; a receiver reweights its particles towards
+    ``h_0^ω Π h_s^ω`` (``ω = 1 / (k + 1)``) and resamples (:class:`GeometricFusion`).
 """
 
 from __future__ import annotations
 
 import copy
+import math
+from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from acp_env.belief import ParticleFilter
 from acp_env.comms import Message, Network
+from acp_env.maps import FloorPlan
 from acp_env.sensors import RFIDSensor
 
-__all__ = ["FusionStrategy", "ParticlesFusion", "ReadingsFusion", "clone_filter", "make_fusion"]
+__all__ = [
+    "BeliefGrid",
+    "FusionStrategy",
+    "GeometricFusion",
+    "ParticlesFusion",
+    "ReadingsFusion",
+    "clone_filter",
+    "make_fusion",
+]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -86,42 +107,13 @@ def systematic_sample(weights: FloatArray, k: int, rng: np.random.Generator) -> 
     return np.minimum(np.searchsorted(cumulative, probes, side="right"), len(weights) - 1)
 
 
-class FusionStrategy(Protocol):
-    """What the decentralised belief calls once per env step."""
+class FusionStrategy(ABC):
+    """What the decentralised belief calls once per env step; the state every strategy shares.
 
-    def step(
-        self,
-        step: int,
-        positions: FloatArray,
-        readings: BoolArray,
-        alive: BoolArray,
-        rng: np.random.Generator,
-    ) -> list[Message]:
-        """Run every live robot's filter through ``step`` (readings of live robots, (m,) bool;
-        positions (m, 2) [m]); send and deliver this step's messages, drawing losses from
-        ``rng``. Returns the messages delivered this step."""
-        ...
-
-    def metrics(self) -> dict[str, int]:
-        """Strategy counters for the episode metrics (numbers only)."""
-        ...
-
-
-@dataclass
-class _Snapshot:
-    """A robot filter's state and its generator's, saved before a step (for replay)."""
-
-    pf_state: dict[str, Any]
-    rng_state: Mapping[str, Any]
-
-
-class ReadingsFusion:
-    """Readings broadcast with acknowledgements; out-of-sequence readings replayed (see above).
-
-    Book-keeping lives in ring buffers of ``R = window + latency + 2`` steps (slot ``s % R``):
-    what was sensed (``_xy`` (R, m, 2) [m], ``_z`` (R, m)), and what each robot knows
-    (``_known`` (m robots, R, m origins) bool). ``_acked[i, j]`` (m,) holds, per origin, the
-    step up to which robot j last told robot i it knows every reading of its window.
+    ``filters[i]`` is robot i's :class:`~acp_env.belief.ParticleFilter` and ``rngs[i]`` its
+    generator (the strategy owns their updates); messages go through ``network``; messages (or
+    readings) more than ``window_steps`` env steps old are discarded as late; ``bandwidth`` caps
+    what one message carries (readings, particles or cells, per strategy).
     """
 
     def __init__(
@@ -137,10 +129,71 @@ class ReadingsFusion:
         self.rngs = rngs
         self.sensor = sensor
         self.network = network
-        m = self.m = len(filters)
+        self.m = len(filters)
         self.window = window_steps
         self.bandwidth = bandwidth
-        r = self.n_slots = window_steps + network.latency_steps + 2
+        self._init_state()
+
+    @abstractmethod
+    def _init_state(self) -> None:
+        """Set up the strategy's own book-keeping (called at the end of ``__init__``)."""
+
+    @abstractmethod
+    def step(
+        self,
+        step: int,
+        positions: FloatArray,
+        readings: BoolArray,
+        alive: BoolArray,
+        rng: np.random.Generator,
+    ) -> list[Message]:
+        """Run every live robot's filter through ``step`` (readings of live robots, (m,) bool;
+        positions (m, 2) [m]); send and deliver this step's messages, drawing losses from
+        ``rng``. Returns the messages delivered this step."""
+
+    @abstractmethod
+    def metrics(self) -> dict[str, int]:
+        """Strategy counters for the episode metrics (numbers only)."""
+
+    def _own_updates(self, positions: FloatArray, readings: BoolArray, alive: BoolArray) -> None:
+        """One filter step of every live robot with its own reading only."""
+        for j in map(int, np.flatnonzero(alive)):
+            self.filters[j].step(
+                positions[j : j + 1], readings[j : j + 1], self.sensor, self.rngs[j]
+            )
+
+    def _fresh(self, delivered: list[Message], step: int) -> list[list[Message]]:
+        """Per receiver, the delivered messages at most ``window`` steps old (the others are
+        counted late)."""
+        inbox: list[list[Message]] = [[] for _ in range(self.m)]
+        for msg in delivered:
+            if step - msg.sent_step > self.window:
+                self.network.count_late()
+            else:
+                inbox[msg.receiver].append(msg)
+        return inbox
+
+
+@dataclass
+class _Snapshot:
+    """A robot filter's state and its generator's, saved before a step (for replay)."""
+
+    pf_state: dict[str, Any]
+    rng_state: Mapping[str, Any]
+
+
+class ReadingsFusion(FusionStrategy):
+    """Readings broadcast with acknowledgements; out-of-sequence readings replayed (see above).
+
+    Book-keeping lives in ring buffers of ``R = window + latency + 2`` steps (slot ``s % R``):
+    what was sensed (``_xy`` (R, m, 2) [m], ``_z`` (R, m)), and what each robot knows
+    (``_known`` (m robots, R, m origins) bool). ``_acked[i, j]`` (m,) holds, per origin, the
+    step up to which robot j last told robot i it knows every reading of its window.
+    """
+
+    def _init_state(self) -> None:
+        m = self.m
+        r = self.n_slots = self.window + self.network.latency_steps + 2
         self._slot_step = np.full(r, -1, dtype=np.int64)  # which step each slot holds
         self._xy = np.zeros((r, m, 2))
         self._z = np.zeros((r, m), dtype=bool)
@@ -149,6 +202,24 @@ class ReadingsFusion:
         self._saved: list[dict[int, _Snapshot]] = [{} for _ in range(m)]
         self.replays = 0  # out-of-sequence replays run
         self.replayed_steps = 0  # filter steps re-run by them
+        self._oracle: tuple[ParticleFilter, np.random.Generator] | None = None
+        self._oracle_collapses = 0
+        self._oracle_set = np.ones(m, dtype=bool)  # whose readings the oracle's step used
+        self.in_sync = np.zeros(m, dtype=bool)  # (m,) filter and generator are the oracle's
+
+    def attach_oracle(self, oracle: ParticleFilter, rng: np.random.Generator) -> None:
+        """Let robots whose filter is the oracle's take its step instead of recomputing it.
+
+        ``oracle`` is the filter fed every live reading and ``rng`` its generator; the owner
+        steps it before :meth:`step` with the readings of the robots ``alive`` says. A robot
+        whose filter and generator equal the oracle's before a step (``in_sync``) and that
+        holds exactly those readings at that step (no replay) would compute the oracle's
+        result bit for bit: it copies it (a shortcut only; the results are the same).
+        Call right after construction, while every filter is still the oracle's prior.
+        """
+        self._oracle = (oracle, rng)
+        self._oracle_collapses = oracle.n_collapses
+        self.in_sync[:] = True
 
     # ------------------------------------------------------------------ one env step
 
@@ -160,19 +231,25 @@ class ReadingsFusion:
         alive: BoolArray,
         rng: np.random.Generator,
     ) -> list[Message]:
+        self._oracle_set = alive
         self._record(step, positions, readings, alive)
         if self.network.is_broadcast_step(step):
-            payloads = {}
-            for i in map(int, np.flatnonzero(alive)):
-                ack = self._ack(i, step)
-                for j in range(self.m):
-                    if j != i:
-                        payloads[(i, j)] = (self._entries(i, j, step), ack)
+            acks, entries = self._acks(step), self._all_entries(step)
+            m = self.m
+            payloads = {
+                (i, j): (entries[i * m + j][: self.bandwidth], acks[i])
+                for i in map(int, np.flatnonzero(alive))
+                for j in range(m)
+                if j != i
+            }
             self.network.send(step, positions, alive, payloads, rng)
         delivered = self.network.deliver(step, alive)
         first = self._receive(delivered, step)
         for j in map(int, np.flatnonzero(alive)):
             self._advance(j, int(first[j]), step)
+        self.in_sync &= alive
+        if self._oracle is not None:
+            self._oracle_collapses = self._oracle[0].n_collapses
         return delivered
 
     def metrics(self) -> dict[str, int]:
@@ -206,13 +283,24 @@ class ReadingsFusion:
         first_gap = np.argmax(missing, axis=0)
         return np.where(has_gap, steps[0] + first_gap - 1, step)
 
-    def _entries(self, i: int, j: int, step: int) -> NDArray[np.int64]:
-        """(k, 2) [step, origin] readings robot i knows and robot j has not acknowledged,
-        oldest first (then by origin), at most ``bandwidth``."""
+    def _acks(self, step: int) -> NDArray[np.int64]:
+        """(m, m) ``[i, origin]``: :meth:`_ack` of every robot at once."""
         steps, slots = self._window(step)
-        fresh = self._known[i, slots] & (steps[:, None] > self._acked[i, j][None, :])
-        rows, origins = np.nonzero(fresh)
-        return np.stack([steps[rows], origins], axis=1)[: self.bandwidth]
+        missing = ~self._known[:, slots, :]  # (m, w, m)
+        has_gap = missing.any(axis=1)
+        first_gap = np.argmax(missing, axis=1)
+        return np.where(has_gap, steps[0] + first_gap - 1, step)
+
+    def _all_entries(self, step: int) -> list[NDArray[np.int64]]:
+        """Per link ``i * m + j``: the (k, 2) [step, origin] readings robot i knows and robot
+        j has not acknowledged, oldest first (then by origin); not yet cut to ``bandwidth``."""
+        steps, slots = self._window(step)
+        known = self._known[:, slots, :]  # (m senders, w, m origins)
+        fresh = known[:, None] & (steps[None, None, :, None] > self._acked[:, :, None, :])
+        i, j, rows, origins = np.nonzero(fresh)  # C order: by link, then step, then origin
+        counts = np.bincount(i * self.m + j, minlength=self.m * self.m)
+        entries = np.stack([steps[rows], origins], axis=1)
+        return np.split(entries, np.cumsum(counts)[:-1])
 
     def _receive(self, delivered: list[Message], step: int) -> NDArray[np.int64]:
         """Take in this step's messages (all at once); returns (m,) the first step each robot
@@ -223,12 +311,8 @@ class ReadingsFusion:
         receivers = np.array([msg.receiver for msg in delivered])
         senders = np.array([msg.sender for msg in delivered])
         acks = np.stack([msg.payload[1] for msg in delivered])
-        for k in range(len(delivered)):  # two messages of one link can arrive together
-            np.maximum(
-                self._acked[receivers[k], senders[k]],
-                acks[k],
-                out=self._acked[receivers[k], senders[k]],
-            )
+        # unbuffered: two messages of one link can arrive together
+        np.maximum.at(self._acked, (receivers, senders), acks)
         entries = [msg.payload[0] for msg in delivered]
         sizes = np.array([len(e) for e in entries])
         if not sizes.sum():
@@ -255,6 +339,14 @@ class ReadingsFusion:
         known = self._known[j, slots]  # (w, m)
         last = len(steps) - 1 - np.argmax(known[::-1], axis=0)
         return np.where(known.any(axis=0), steps[last], -1)
+
+    def latest_known_xy(self, j: int, step: int) -> tuple[NDArray[np.int64], FloatArray]:
+        """:meth:`latest_known` and where each origin robot was then ((m, 2) [m]; NaN for
+        none)."""
+        latest = self.latest_known(j, step)
+        xy = self._xy[latest % self.n_slots, np.arange(self.m)]
+        xy[latest < 0] = np.nan
+        return latest, xy
 
     def complete_through(self, j: int, origins: BoolArray, step: int) -> int:
         """The last step up to which robot j holds every reading of ``origins`` (m,) bool
@@ -286,28 +378,41 @@ class ReadingsFusion:
             self._saved[j][s] = _Snapshot(save_state(pf), rng.bit_generator.state)
             slot = s % self.n_slots
             known = self._known[j, slot]
+            if s == first == step and self.in_sync[j] and np.array_equal(known, self._oracle_set):
+                self._take_oracle_step(j)
+                return
             pf.step(self._xy[slot][known], self._z[slot][known], self.sensor, rng)
+        self.in_sync[j] = self._equals_oracle(j)
+
+    def _take_oracle_step(self, j: int) -> None:
+        """Robot j's filter and generator after this step: the oracle's (see attach_oracle)."""
+        assert self._oracle is not None
+        oracle, oracle_rng = self._oracle
+        pf = self.filters[j]
+        pf.positions = oracle.positions.copy()
+        pf._rects = oracle._rects.copy()
+        pf._store(oracle.log_weights, oracle.weights)  # read-only arrays: safe to share
+        pf.last_collapse = oracle.last_collapse
+        pf.n_collapses += oracle.n_collapses - self._oracle_collapses
+        self.rngs[j].bit_generator.state = oracle_rng.bit_generator.state
+
+    def _equals_oracle(self, j: int) -> bool:
+        """Whether robot j's filter and generator are the oracle's now, bit for bit."""
+        if self._oracle is None:
+            return False
+        oracle, oracle_rng = self._oracle
+        pf = self.filters[j]
+        return (
+            np.array_equal(pf.positions, oracle.positions)
+            and np.array_equal(pf.log_weights, oracle.log_weights)
+            and self.rngs[j].bit_generator.state == oracle_rng.bit_generator.state
+        )
 
 
-class ParticlesFusion:
+class ParticlesFusion(FusionStrategy):
     """The authors' particle exchange with every reachable neighbour (see the module docstring)."""
 
-    def __init__(
-        self,
-        filters: list[ParticleFilter],
-        rngs: list[np.random.Generator],
-        sensor: RFIDSensor,
-        network: Network,
-        window_steps: int,
-        bandwidth: int,
-    ) -> None:
-        self.filters = filters
-        self.rngs = rngs
-        self.sensor = sensor
-        self.network = network
-        self.m = len(filters)
-        self.window = window_steps
-        self.bandwidth = bandwidth
+    def _init_state(self) -> None:
         self.merges = 0
 
     def step(
@@ -318,10 +423,7 @@ class ParticlesFusion:
         alive: BoolArray,
         rng: np.random.Generator,
     ) -> list[Message]:
-        for j in map(int, np.flatnonzero(alive)):
-            self.filters[j].step(
-                positions[j : j + 1], readings[j : j + 1], self.sensor, self.rngs[j]
-            )
+        self._own_updates(positions, readings, alive)
         if self.network.is_broadcast_step(step):
             payloads: dict[tuple[int, int], Any] = {}
             for i in map(int, np.flatnonzero(alive)):
@@ -331,15 +433,9 @@ class ParticlesFusion:
                 payloads.update({(i, j): sample for j in range(self.m) if j != i})
             self.network.send(step, positions, alive, payloads, rng)
         delivered = self.network.deliver(step, alive)
-        inbox: list[list[FloatArray]] = [[] for _ in range(self.m)]
-        for msg in delivered:
-            if step - msg.sent_step > self.window:
-                self.network.count_late()
-            else:
-                inbox[msg.receiver].append(msg.payload)
-        for j, sets in enumerate(inbox):
-            if sets:
-                self._merge(j, sets)
+        for j, inbox in enumerate(self._fresh(delivered, step)):
+            if inbox:
+                self._merge(j, [msg.payload for msg in inbox])
         return delivered
 
     def _merge(self, j: int, sets: list[FloatArray]) -> None:
@@ -358,6 +454,134 @@ class ParticlesFusion:
         return {"particle_merges": self.merges}
 
 
+class BeliefGrid:
+    """A coarse grid over the floor plan on which beliefs travel as histograms.
+
+    Cells of ``cell`` metres from the plan's lower-left corner, row-major; ``valid`` (C,) bool
+    marks the cells holding some free space (a raster cell centre of the plan that is valid).
+    """
+
+    def __init__(self, floorplan: FloorPlan, cell: float) -> None:
+        self.cell = cell  # [m]
+        self.origin = floorplan.origin
+        b = floorplan.bounds
+        self.n_cols = max(1, math.ceil((b.x1 - b.x0) / cell))
+        self.n_rows = max(1, math.ceil((b.y1 - b.y0) / cell))
+        centres = floorplan.cell_centers().reshape(-1, 2)
+        self.valid = np.zeros(self.n_rows * self.n_cols, dtype=bool)
+        self.valid[self.index(centres[floorplan.is_valid(centres)])] = True
+        self.n_valid = int(self.valid.sum())
+
+    def index(self, points: FloatArray) -> NDArray[np.intp]:
+        """(N,) cell index of each of ``points`` (N, 2) [m], clipped to the grid."""
+        rel = (points - self.origin) * (1.0 / self.cell)
+        c = np.clip(rel[:, 0].astype(np.intp), 0, self.n_cols - 1)
+        r = np.clip(rel[:, 1].astype(np.intp), 0, self.n_rows - 1)
+        index: NDArray[np.intp] = r * self.n_cols + c
+        return index
+
+    def masses(self, cells: NDArray[np.intp], weights: FloatArray) -> FloatArray:
+        """(C,) belief mass per cell of particles in ``cells`` (N,) with ``weights`` (N,)."""
+        return np.bincount(cells, weights=weights, minlength=self.n_rows * self.n_cols).astype(
+            np.float64, copy=False
+        )
+
+    def sparse(self, masses: FloatArray, k: int) -> tuple[NDArray[np.intp], FloatArray]:
+        """The ``k`` heaviest non-empty cells of ``masses`` (C,): (indices, masses), heaviest
+        first (ties to the lower index)."""
+        nonzero = np.flatnonzero(masses > 0)
+        order = np.argsort(-masses[nonzero], kind="stable")[:k]
+        top = nonzero[order]
+        return top, masses[top]
+
+    def dense(self, cells: NDArray[np.intp], masses: FloatArray) -> FloatArray:
+        """(C,) histogram from a sparse message: the mass it leaves out spread evenly over the
+        valid cells it does not name (all of it sent: those cells hold 0)."""
+        out = np.zeros(self.n_rows * self.n_cols)
+        rest = self.valid.copy()
+        rest[cells] = False
+        n_rest = int(rest.sum())
+        if n_rest:
+            out[rest] = max(0.0, 1.0 - float(masses.sum())) / n_rest
+        out[cells] = masses
+        return out
+
+
+class GeometricFusion(FusionStrategy):
+    """Weighted geometric mean of the robots' beliefs (see the module docstring).
+
+    Each robot filters its own readings only; every ``period`` it sends the ``bandwidth``
+    heaviest cells of its belief histogram on :class:`BeliefGrid` to every robot it reaches. A
+    robot that receives histograms ``h_1 … h_k`` (the latest of each sender) fuses them with
+    its own ``h_0`` into ``p ∝ h_0^ω · h_1^ω ⋯ h_k^ω``, ``ω = 1 / (k + 1)``: each particle in
+    cell c is reweighted by ``Π_s ((h_s(c) + a) / (h_0(c) + a))^ω`` and the set resampled to
+    ``N``. The pseudo-count ``a = 1 / N`` (one particle's mass in every cell, on both sides)
+    keeps sparse cells from draining: a cell holding one of robot j's particles holds at least
+    that particle, while a teammate's independent sample of it is often empty, so unsmoothed
+    ratios shrink thin regions at every fusion.
+    """
+
+    def __init__(
+        self,
+        filters: list[ParticleFilter],
+        rngs: list[np.random.Generator],
+        sensor: RFIDSensor,
+        network: Network,
+        window_steps: int,
+        bandwidth: int,
+        cell: float = 2.0,
+    ) -> None:
+        self.grid = BeliefGrid(network.floorplan, cell)
+        super().__init__(filters, rngs, sensor, network, window_steps, bandwidth)
+
+    def _init_state(self) -> None:
+        self.fusions = 0
+
+    def step(
+        self,
+        step: int,
+        positions: FloatArray,
+        readings: BoolArray,
+        alive: BoolArray,
+        rng: np.random.Generator,
+    ) -> list[Message]:
+        self._own_updates(positions, readings, alive)
+        if self.network.is_broadcast_step(step):
+            payloads: dict[tuple[int, int], Any] = {}
+            for i in map(int, np.flatnonzero(alive)):
+                pf = self.filters[i]
+                hist = self.grid.masses(self.grid.index(pf.positions), pf.weights)
+                message = self.grid.sparse(hist, self.bandwidth)
+                payloads.update({(i, j): message for j in range(self.m) if j != i})
+            self.network.send(step, positions, alive, payloads, rng)
+        delivered = self.network.deliver(step, alive)
+        for j, inbox in enumerate(self._fresh(delivered, step)):
+            latest = {msg.sender: msg.payload for msg in inbox}  # FIFO: the last is the newest
+            if latest:
+                self._fuse(j, [self.grid.dense(*latest[s]) for s in sorted(latest)])
+        return delivered
+
+    def _fuse(self, j: int, received: list[FloatArray]) -> None:
+        """Robot j's filter reweighted towards the geometric mean with ``received`` (C,)
+        histograms, then resampled."""
+        pf = self.filters[j]
+        cells = self.grid.index(pf.positions)
+        prior = 1.0 / pf.n_particles  # one particle's mass in every cell, on both sides
+        own = np.log(self.grid.masses(cells, pf.weights) + prior)
+        omega = 1.0 / (len(received) + 1)
+        log_ratio = np.zeros_like(own)
+        for hist in received:
+            log_ratio += np.log(hist + prior) - own
+        log_w = np.log(np.maximum(pf.weights, 1e-300)) + omega * log_ratio[cells]
+        weights = np.exp(log_w - log_w.max())
+        idx = systematic_sample(weights / weights.sum(), pf.n_particles, self.rngs[j])
+        pf.set_particles(pf.positions[idx])
+        self.fusions += 1
+
+    def metrics(self) -> dict[str, int]:
+        return {"geometric_fusions": self.fusions}
+
+
 def make_fusion(
     name: str,
     filters: list[ParticleFilter],
@@ -366,12 +590,17 @@ def make_fusion(
     network: Network,
     window_steps: int,
     bandwidth: int,
+    cell: float = 2.0,
 ) -> FusionStrategy:
-    """The strategy named by ``comms.fusion``."""
+    """The strategy named by ``comms.fusion`` (``cell`` [m]: the grid of ``geometric``)."""
+    if name == "geometric":
+        return GeometricFusion(filters, rngs, sensor, network, window_steps, bandwidth, cell)
     strategies: dict[str, type[ReadingsFusion] | type[ParticlesFusion]] = {
         "readings": ReadingsFusion,
         "particles": ParticlesFusion,
     }
     if name not in strategies:
-        raise ValueError(f"comms.fusion must be one of {sorted(strategies)}, got {name!r}")
+        raise ValueError(
+            f"comms.fusion must be one of {sorted([*strategies, 'geometric'])}, got {name!r}"
+        )
     return strategies[name](filters, rngs, sensor, network, window_steps, bandwidth)

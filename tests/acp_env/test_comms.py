@@ -59,7 +59,7 @@ def test_latency_delivers_after_whole_steps_in_fifo_order(small_floorplan: Floor
     first = net.deliver(3, alive)
     assert [m.payload for m in first] == ["a"] and first[0].sent_step == 0
     assert [m.payload for m in net.deliver(10, alive)] == ["b"]
-    assert net.totals == {"sent": 2, "delivered": 2, "dropped": 0, "late": 0}
+    assert net.totals == {"sent": 2, "delivered": 2, "dropped": 0, "late": 0, "relayed": 0}
 
 
 def test_failed_receivers_and_senders(small_floorplan: FloorPlan) -> None:
@@ -70,7 +70,7 @@ def test_failed_receivers_and_senders(small_floorplan: FloorPlan) -> None:
     assert net.totals["sent"] == 2  # robot 1 has failed: it sends nothing
     got = net.deliver(0, np.array([True, False, True]))
     assert [(m.sender, m.receiver) for m in got] == [(2, 0)]  # nothing read by a failed robot
-    assert net.totals == {"sent": 2, "delivered": 1, "dropped": 1, "late": 0}
+    assert net.totals == {"sent": 2, "delivered": 1, "dropped": 1, "late": 0, "relayed": 0}
 
 
 @settings(max_examples=30, deadline=None)
