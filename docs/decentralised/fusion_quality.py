@@ -104,7 +104,8 @@ def main() -> None:
     p.add_argument("--out", default=None)
     args = p.parse_args()
     lines = [
-        "| network | fusion | \\|mass − oracle\\| | TV to oracle | late clearing [s] | payload / msg |",
+        "| network | fusion | \\|mass − oracle\\| | TV to oracle | late clearing [s] "
+        "| payload / msg |",
         "|---|---|---:|---:|---:|---:|",
     ]
     for name, network in NETWORKS.items():
