@@ -17,7 +17,12 @@ episode metrics of its mode. ``belief.mode`` chooses:
     state, so that with a perfect network the ``readings`` fusion reproduces the oracle bit for
     bit. A robot believes a teammate alive while it has heard from it within ``comms.timeout``
     seconds, directly or (``readings`` fusion) through a relayed reading of it; a teammate cut
-    off from the whole team looks failed too: the robot cannot tell.
+    off from the whole team looks failed too: the robot cannot tell (``comms.liveness:
+    heard``, the default). With ``comms.liveness: in_range`` only the silent steps spent
+    within reach (range, and walls with ``line_of_sight``) of the place the teammate was last
+    heard of count towards the timeout: a failed robot stays where it failed, so a teammate
+    that comes within reach of it and hears nothing finds out, while a working teammate that
+    has moved out of range is not taken for failed (and DWAA keeps dividing among it).
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
-# the part of configs/experiments/decentralised.yaml run on 2026-12-15 (CPU)
+# The part of configs/experiments/decentralised.yaml run on 2026-12-15 (CPU): two_rooms only,
+# pf_dwaa own / agreed (pf_nodwaa and hospital not run), seed 0; the short ranges first.
 name: decentralised
 description: 'decentralised beliefs: comm range x drop x latency, pf_dwaa (own / agreed)
-  and pf_nodwaa (cut: two_rooms, pf_dwaa own/agreed, seeds 0-1)'
+  and pf_nodwaa (cut: two_rooms, pf_dwaa own/agreed, seed 0)'
 scenarios:
 - name: two_rooms
   overrides:
@@ -19,9 +20,9 @@ methods:
 grid:
   comms.range:
   - .inf
-  - 10.0
-  - 5.0
   - 2.0
+  - 5.0
+  - 10.0
   comms.drop:
   - 0.0
   - 0.3
@@ -30,7 +31,6 @@ grid:
   - 2.0
 seeds:
 - 0
-- 1
 episode:
   mode: clear
   max_time: 600.0

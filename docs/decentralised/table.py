@@ -22,6 +22,7 @@ COLUMNS = [
     ("mean_overlap_map_share", "map claimed twice [mean share]"),
     ("delivered_share", "delivered [share of sent]"),
     ("msgs_late", "late msgs"),
+    ("msgs_relayed", "relayed msgs"),
     ("oosm_replayed_steps", "replayed PF steps"),
 ]
 
@@ -42,6 +43,10 @@ def table(folder: Path) -> str:
     groups: dict[tuple[str, ...], list[dict[str, object]]] = defaultdict(list)
     with open(folder / "episodes.csv", newline="") as f:
         rows = list(csv.DictReader(f))
+    meta = folder / "meta.json"  # rows of an earlier, larger run of the folder are left out
+    wanted = set(json.loads(meta.read_text()).get("episode_ids", [])) if meta.exists() else set()
+    if wanted:
+        rows = [r for r in rows if r["episode_id"] in wanted]
     grid = [c for c in rows[0] if c.startswith("comms.")] if rows else []
     for row in rows:
         if row["status"] != "ok":
