@@ -171,6 +171,8 @@ class DecentralisedBeliefs(BeliefSource):
         self._alive = alive.copy()
         self._step = step
         self.network.new_step()
+        if isinstance(self.fusion, ReadingsFusion):
+            self.fusion.before_oracle_step()
         self.oracle.step(positions[alive], readings[alive], self.sensor, self.oracle_rng)
         delivered = self.fusion.step(step, positions, readings, alive, rng)
         for msg in delivered:

@@ -203,7 +203,7 @@ class ReadingsFusion(FusionStrategy):
         self.replays = 0  # out-of-sequence replays run
         self.replayed_steps = 0  # filter steps re-run by them
         self._oracle: tuple[ParticleFilter, np.random.Generator] | None = None
-        self._oracle_collapses = 0
+        self._before: tuple[FloatArray, FloatArray, Any, int] | None = None
         self._oracle_set = np.ones(m, dtype=bool)  # whose readings the oracle's step used
         self.in_sync = np.zeros(m, dtype=bool)  # (m,) filter and generator are the oracle's
 
@@ -211,15 +211,22 @@ class ReadingsFusion(FusionStrategy):
         """Let robots whose filter is the oracle's take its step instead of recomputing it.
 
         ``oracle`` is the filter fed every live reading and ``rng`` its generator; the owner
-        steps it before :meth:`step` with the readings of the robots ``alive`` says. A robot
-        whose filter and generator equal the oracle's before a step (``in_sync``) and that
-        holds exactly those readings at that step (no replay) would compute the oracle's
-        result bit for bit: it copies it (a shortcut only; the results are the same).
-        Call right after construction, while every filter is still the oracle's prior.
+        calls :meth:`before_oracle_step`, steps the oracle with the readings of the robots
+        ``alive`` says, then calls :meth:`step`. A robot whose filter and generator equal the
+        oracle's before the step and that holds exactly those readings at that step (no
+        replay) would compute the oracle's result bit for bit: it copies it instead (a
+        shortcut only; the results are the same). ``in_sync`` (m,) says, after each step,
+        which robots' filters and generators are the oracle's.
         """
         self._oracle = (oracle, rng)
-        self._oracle_collapses = oracle.n_collapses
         self.in_sync[:] = True
+
+    def before_oracle_step(self) -> None:
+        """Note the oracle's state before its step (what a robot must equal to copy it)."""
+        if self._oracle is not None:
+            oracle, rng = self._oracle
+            state = rng.bit_generator.state
+            self._before = (oracle.positions.copy(), oracle.log_weights, state, oracle.n_collapses)
 
     # ------------------------------------------------------------------ one env step
 
@@ -248,8 +255,7 @@ class ReadingsFusion(FusionStrategy):
         for j in map(int, np.flatnonzero(alive)):
             self._advance(j, int(first[j]), step)
         self.in_sync &= alive
-        if self._oracle is not None:
-            self._oracle_collapses = self._oracle[0].n_collapses
+        self._before = None
         return delivered
 
     def metrics(self) -> dict[str, int]:
@@ -378,22 +384,36 @@ class ReadingsFusion(FusionStrategy):
             self._saved[j][s] = _Snapshot(save_state(pf), rng.bit_generator.state)
             slot = s % self.n_slots
             known = self._known[j, slot]
-            if s == first == step and self.in_sync[j] and np.array_equal(known, self._oracle_set):
+            if s == first == step and self._can_copy_oracle(j, known):
                 self._take_oracle_step(j)
                 return
             pf.step(self._xy[slot][known], self._z[slot][known], self.sensor, rng)
         self.in_sync[j] = self._equals_oracle(j)
 
+    def _can_copy_oracle(self, j: int, known: BoolArray) -> bool:
+        """Whether robot j, about to filter this step with the readings ``known`` (m,) bool,
+        would compute the oracle's step: the same readings, the same state before it."""
+        if self._before is None or not self.in_sync[j]:  # in_sync: a cheap first test
+            return False
+        positions, log_weights, rng_state, _ = self._before
+        pf = self.filters[j]
+        return (
+            np.array_equal(known, self._oracle_set)
+            and np.array_equal(pf.positions, positions)
+            and np.array_equal(pf.log_weights, log_weights)
+            and self.rngs[j].bit_generator.state == rng_state
+        )
+
     def _take_oracle_step(self, j: int) -> None:
         """Robot j's filter and generator after this step: the oracle's (see attach_oracle)."""
-        assert self._oracle is not None
+        assert self._oracle is not None and self._before is not None
         oracle, oracle_rng = self._oracle
         pf = self.filters[j]
         pf.positions = oracle.positions.copy()
         pf._rects = oracle._rects.copy()
         pf._store(oracle.log_weights, oracle.weights)  # read-only arrays: safe to share
         pf.last_collapse = oracle.last_collapse
-        pf.n_collapses += oracle.n_collapses - self._oracle_collapses
+        pf.n_collapses += oracle.n_collapses - self._before[3]
         self.rngs[j].bit_generator.state = oracle_rng.bit_generator.state
 
     def _equals_oracle(self, j: int) -> bool:

@@ -284,3 +284,42 @@ def test_a_decentralised_env_pickles_mid_episode() -> None:
         assert rew1 == rew2
         for agent in obs1:
             np.testing.assert_array_equal(obs1[agent]["belief"], obs2[agent]["belief"])
+
+
+def test_robots_in_sync_take_the_oracles_step_and_its_collapse_count(
+    small_scenario: ScenarioConfig,
+) -> None:
+    """Perfect network: every robot's filter is the oracle's, so it copies the oracle's step
+    (``in_sync``); a collapse of the oracle is counted in every robot's filter too."""
+    cfg = load_scenario(small_scenario, overrides={**DEC, "target.start_rooms": ["west"]})
+    env = ACPParallelEnv(cfg)
+    env.reset(seed=0)
+    far = np.tile([[8.5, 0.5]], (env.belief.n_particles, 1))  # every hypothesis in "east"
+    for pf in [env.belief, *env.beliefs]:
+        pf.set_particles(far)
+    env.target.position[:] = env.robot_positions[0] + [0.1, 0.0]
+    env.sensor.sample = lambda *a, **k: (True, True)  # type: ignore[method-assign]
+    env.step({a: np.zeros(2) for a in env.agents})
+    fusion = env._beliefs.fusion
+    assert isinstance(fusion, ReadingsFusion) and fusion.in_sync.all()
+    assert env.belief.n_collapses == 1
+    assert all(same(pf, env.belief) and pf.n_collapses == 1 for pf in env.beliefs)
+    assert env.episode_metrics()["robot1_pf_collapses"] == 1
+
+
+def test_a_robot_filter_changed_from_outside_is_not_overwritten_by_the_oracle() -> None:
+    """The shortcut checks the state before the step: a custom prior set on one robot's filter
+    mid-episode is filtered from, not replaced by the oracle's step."""
+    env = make()
+    env.reset(seed=0)
+    u = env.unwrapped
+    list(random_steps(env, 3))
+    pf = u.beliefs[1]
+    custom = u.floorplan.sample_free(pf.n_particles, np.random.default_rng(9))
+    pf.set_particles(custom)
+    list(random_steps(env, 1, seed=1))
+    assert not same(pf, u.belief)
+    assert all(same(other, u.belief) for k, other in enumerate(u.beliefs) if k != 1)
+    fusion = u._beliefs.fusion
+    assert isinstance(fusion, ReadingsFusion)
+    np.testing.assert_array_equal(fusion.in_sync, [True, False, True, True])
