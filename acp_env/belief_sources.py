@@ -159,6 +159,8 @@ class DecentralisedBeliefs(BeliefSource):
         self._news_step = np.full((m, m), -1, dtype=np.int64)
         self._news_xy = np.broadcast_to(np.array(config.robots.starts[:m], float), (m, m, 2)).copy()
         self._silent = np.zeros((m, m), dtype=np.int64)
+        self.m = m
+        self._believed: tuple[int, BoolArray] | None = None  # (step, (m, m)) of believed_alive
 
     def step(
         self,
@@ -170,6 +172,7 @@ class DecentralisedBeliefs(BeliefSource):
     ) -> None:
         self._alive = alive.copy()
         self._step = step
+        self._believed = None
         self.network.new_step()
         if isinstance(self.fusion, ReadingsFusion):
             self.fusion.before_oracle_step()
@@ -209,6 +212,13 @@ class DecentralisedBeliefs(BeliefSource):
         return np.zeros(len(self.filters), dtype=bool)
 
     def believed_alive(self, i: int) -> BoolArray:
+        if self._believed is None or self._believed[0] != self._step:  # once per step
+            self._believed = (self._step, np.stack([self._believes(j) for j in range(self.m)]))
+        row: BoolArray = self._believed[1][i].copy()
+        return row
+
+    def _believes(self, i: int) -> BoolArray:
+        """:meth:`believed_alive` computed afresh."""
         if self._step < 0:
             return self._alive.copy()
         if self.liveness == "in_range":

@@ -122,6 +122,8 @@ class Network:
         ``positions`` (m, 2) [m]. The diagonal is False. Symmetric.
         """
         m = len(positions)
+        if self.range == math.inf and not self.config.line_of_sight:
+            return ~np.eye(m, dtype=bool)
         diff = positions[:, None, :] - positions[None, :, :]
         dist = np.hypot(diff[..., 0], diff[..., 1])
         links = dist <= self.range

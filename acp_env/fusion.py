@@ -241,13 +241,14 @@ class ReadingsFusion(FusionStrategy):
         self._oracle_set = alive
         self._record(step, positions, readings, alive)
         if self.network.is_broadcast_step(step):
-            acks, entries = self._acks(step), self._all_entries(step)
-            m = self.m
+            acks, (entries, start) = self._acks(step), self._all_entries(step)
+            m, cap = self.m, self.bandwidth
             payloads = {
-                (i, j): (entries[i * m + j][: self.bandwidth], acks[i])
+                (i, j): (entries[start[k] : min(start[k + 1], start[k] + cap)], acks[i])
                 for i in map(int, np.flatnonzero(alive))
                 for j in range(m)
                 if j != i
+                for k in (i * m + j,)
             }
             self.network.send(step, positions, alive, payloads, rng)
         delivered = self.network.deliver(step, alive)
@@ -297,16 +298,18 @@ class ReadingsFusion(FusionStrategy):
         first_gap = np.argmax(missing, axis=1)
         return np.where(has_gap, steps[0] + first_gap - 1, step)
 
-    def _all_entries(self, step: int) -> list[NDArray[np.int64]]:
-        """Per link ``i * m + j``: the (k, 2) [step, origin] readings robot i knows and robot
-        j has not acknowledged, oldest first (then by origin); not yet cut to ``bandwidth``."""
+    def _all_entries(self, step: int) -> tuple[NDArray[np.int64], NDArray[np.intp]]:
+        """The (K, 2) [step, origin] readings each robot i knows and robot j has not
+        acknowledged, link by link (``i * m + j``), each link's oldest first (then by origin),
+        not yet cut to ``bandwidth``; and (m² + 1,) where each link's rows start."""
         steps, slots = self._window(step)
         known = self._known[:, slots, :]  # (m senders, w, m origins)
         fresh = known[:, None] & (steps[None, None, :, None] > self._acked[:, :, None, :])
         i, j, rows, origins = np.nonzero(fresh)  # C order: by link, then step, then origin
         counts = np.bincount(i * self.m + j, minlength=self.m * self.m)
-        entries = np.stack([steps[rows], origins], axis=1)
-        return np.split(entries, np.cumsum(counts)[:-1])
+        start = np.zeros(len(counts) + 1, dtype=np.intp)
+        np.cumsum(counts, out=start[1:])
+        return np.stack([steps[rows], origins], axis=1), start
 
     def _receive(self, delivered: list[Message], step: int) -> NDArray[np.int64]:
         """Take in this step's messages (all at once); returns (m,) the first step each robot
