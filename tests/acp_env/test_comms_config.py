@@ -14,6 +14,7 @@ def test_defaults_are_the_paper_setting() -> None:
     assert cfg.belief.mode == "shared"
     assert cfg.comms.range == math.inf and cfg.comms.drop == 0.0 and cfg.comms.latency == 0.0
     assert cfg.comms.fusion == "readings"
+    assert cfg.comms.hops == 1 and cfg.comms.liveness == "heard"  # direct links, plain timeout
     assert cfg.robots.failures == [] and cfg.robots.failure_rate == 0.0
 
 
@@ -33,6 +34,11 @@ def test_blocks_are_frozen() -> None:
         ({"comms.latency": -1.0}, "comms.latency"),
         ({"comms.bandwidth": 0}, "comms.bandwidth"),
         ({"comms.fusion": "consensus"}, "comms.fusion"),
+        ({"comms.hops": 0}, "comms.hops"),
+        ({"comms.hops": 2.5}, "comms.hops"),
+        ({"comms.liveness": "never"}, "comms.liveness"),
+        ({"comms.cell": 0.0}, "comms.cell"),
+        ({"comms.cell": 0.001}, "comms.cell = 0.001 m makes a"),
         ({"comms.speed": 1.0}, "expected one of: range, line_of_sight, period"),
         ({"belief.mode": "decentralised", "comms.period": 0.3}, "comms.period = 0.3 s must be"),
         ({"robots.failures": [{"robot": 4, "at_s": 1.0}]}, "robots.failures[0].robot = 4"),
