@@ -268,6 +268,7 @@ class DecentralisedBeliefs(BeliefSource):
             "msgs_delivered": counts["delivered"],
             "msgs_dropped": counts["dropped"],
             "msgs_late": counts["late"],
+            "msgs_relayed": counts["relayed"],
             "teammates_believed_alive": int(self.believed_alive(i).sum()) - 1,
         }
 

@@ -122,7 +122,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     ``collisions_robot_robot``, ``collisions_robot_wall`` (int, events this step), ``entropy``
     (float, [nats]), ``accessible_mass`` (float), ``pf_collapse`` (int, :data:`PF_COLLAPSE`:
     0 none, 1 the particles were redrawn, 2 the update was skipped). Decentralised mode adds
-    ``msgs_delivered``, ``msgs_dropped``, ``msgs_late`` (int, network totals this step) and
+    ``msgs_delivered``, ``msgs_dropped``, ``msgs_late``, ``msgs_relayed`` (int, network totals
+    this step) and
     ``teammates_believed_alive`` (int); there ``entropy``, ``accessible_mass`` and
     ``pf_collapse`` are those of the robot's own filter.
 

@@ -142,8 +142,9 @@ def test_relaying_joins_a_chain_of_robots() -> None:
             "two_rooms", **DEC, **{"robots.starts": starts, "comms.range": 4.0, "comms.hops": hops}
         )
         env.reset(seed=0)
-        env.step({a: np.zeros(2) for a in env.agents})
+        *_, infos = env.step({a: np.zeros(2) for a in env.agents})
         counts[hops] = env.unwrapped.episode_metrics()
+    assert infos["robot_0"]["msgs_relayed"] == counts[3]["msgs_relayed"]  # one step: the same
     assert counts[1]["msgs_delivered"] == 6  # 3 neighbouring pairs, both ways
     assert counts[3]["msgs_delivered"] == 12
     assert counts[3]["msgs_relayed"] == 2 * (2 * 1 + 1 * 2)  # 0↔2, 1↔3 one relay; 0↔3 two
