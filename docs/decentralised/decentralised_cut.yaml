@@ -1,5 +1,5 @@
 # The part of configs/experiments/decentralised.yaml run on 2026-12-15 (CPU): two_rooms only,
-# pf_dwaa own / agreed (pf_nodwaa and hospital not run), seed 0; the short ranges first.
+# pf_dwaa own / agreed (pf_nodwaa and hospital not run), seed 0.
 name: decentralised
 description: 'decentralised beliefs: comm range x drop x latency, pf_dwaa (own / agreed)
   and pf_nodwaa (cut: two_rooms, pf_dwaa own/agreed, seed 0)'
@@ -20,9 +20,9 @@ methods:
 grid:
   comms.range:
   - .inf
-  - 2.0
-  - 5.0
   - 10.0
+  - 5.0
+  - 2.0
   comms.drop:
   - 0.0
   - 0.3
