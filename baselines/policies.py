@@ -339,6 +339,9 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         self.unassigned: list[int] = []
         self.overlap_shares: list[float] = []  # decentralised: share of cells claimed twice
         self._allocated_on: list[ParticleFilter] = [self.env.belief] * self.n_robots
+        # issue 15: each robot's last division as (pool positions (k, 2) [m], kept (k,) bool),
+        # for the overlap of beliefs that differ (its filter has moved on since)
+        self._partitions: dict[int, tuple[FloatArray, NDArray[np.bool_]]] = {}
         self._fresh = True
         self.own_beliefs: list[ParticleFilter] = []
         if self.belief_mode == "own":
@@ -392,18 +395,27 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         """Each robot's subset of the belief it allocates on, dividing among the team it
         believes alive (shared belief, no failures: the paper's one division for all)."""
         for i in robots:
-            pf = self._allocation_belief(i)
-            pool = self._last_pool = self._pool(pf)
-            pos, w = pf.positions[pool], pf.weights[pool]
+            pf, pool, mine = self._division(i)
+            self._last_pool = pool
             self._allocated_on[i] = pf
-            if self.allocation == "dwaa":
-                m, rank = believed_team(self.env, i)
-                mine = allocate(pos, w, m, rank, self.p_ini, self.p_end, self.variant)
-                self._subsets[i] = pool[mine]
-            elif self.allocation == "fixed_area":
-                assert self._bounds is not None
-                owners = fixed_area_owners(pos, self._bounds, self.p_ini, self.p_end)
-                self._subsets[i] = pool[owners == i]
+            self._subsets[i] = pool[mine]
+            self._partitions[i] = (pf.positions[pool], np.isin(np.arange(len(pool)), mine))
+
+    def _division(self, i: int) -> tuple[ParticleFilter, NDArray[np.intp], NDArray[np.intp]]:
+        """Robot i's division now: the belief it allocates on, the pool it divides (indices
+        of that belief) and the places in the pool of those it keeps (in the allocator's
+        order: the planner draws among them)."""
+        pf = self._allocation_belief(i)
+        pool = self._pool(pf)
+        pos, w = pf.positions[pool], pf.weights[pool]
+        if self.allocation == "dwaa":
+            m, rank = believed_team(self.env, i)
+            mine = allocate(pos, w, m, rank, self.p_ini, self.p_end, self.variant)
+        else:
+            assert self.allocation == "fixed_area" and self._bounds is not None
+            owners = fixed_area_owners(pos, self._bounds, self.p_ini, self.p_end)
+            mine = np.flatnonzero(owners == i)
+        return pf, pool, mine
 
     def _allocation_belief(self, i: int) -> ParticleFilter:
         """The belief robot i allocates on: its own, or the agreed snapshot (the remedy)."""
@@ -428,7 +440,11 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             self.plan_ms.append(alloc_ms + 1e3 * (time.perf_counter() - t0))
             self._set_path(i, path)
 
-    def _count_overlap(self, robots: list[int]) -> None:
+    def _count_overlap(
+        self,
+        robots: list[int],
+        divisions: dict[int, tuple[FloatArray, NDArray[np.bool_]]] | None = None,
+    ) -> None:
         """Particles claimed twice and left out at this round. On one common belief: indices of
         it. On beliefs that differ (decentralised): the oracle's particles in map cells claimed
         by two robots or by none, and the share of claimed cells claimed twice."""
@@ -440,10 +456,8 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             self.overlaps.append(int((claims > 1).sum()))
             self.unassigned.append(int((claims[self._last_pool] == 0).sum()))
             return
-        partitions = []
-        for pf, i in zip(filters, robots, strict=True):
-            pool = self._pool(pf)
-            partitions.append((pf.positions[pool], np.isin(pool, self._subsets[i])))
+        divisions = self._partitions if divisions is None else divisions
+        partitions = [divisions[i] for i in robots if i in divisions]
         oracle = self.env.belief
         twice, nobody, share = overlap_against_oracle(
             partitions, oracle.positions[self._pool(oracle)], self.env.floorplan
@@ -455,6 +469,14 @@ class EntropyPlannerPolicy(ScriptedPolicy):
     def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
         if self.allocation != "none" and self.belief_mode == "shared":
             self._allocate([i])
+            if any(pf is not self.env.belief for pf in self.env.beliefs):  # issue 15
+                # beliefs differ: compare the divisions every robot would make now
+                alive = [k for k in range(self.n_robots) if self.env.alive[k]]
+                now = {}
+                for k in alive:
+                    pf, pool, mine = self._division(k)
+                    now[k] = (pf.positions[pool], np.isin(np.arange(len(pool)), mine))
+                self._count_overlap(alive, now)
         return self._plan_path(i, positions)
 
     def _plan_path(self, i: int, positions: FloatArray) -> FloatArray:

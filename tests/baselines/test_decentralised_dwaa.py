@@ -96,6 +96,24 @@ def test_the_agreed_snapshot_removes_the_overlap_of_late_readings() -> None:
     assert agreed.metrics()["max_overlap_map_share"] == 0.0
 
 
+def test_event_driven_replanning_measures_the_overlap_at_every_division() -> None:
+    """The authors' replanning (each robot when its path ends, no team round after the first):
+    every division is compared with the teammates' last ones. Robots that hear nobody each
+    believe themselves alone after the timeout and claim the whole map."""
+    event = {**SMALL_TREE, "replan_period_s": float("inf")}
+    env = acp_env.parallel_env(
+        "two_rooms", **{**DEC, "comms.drop": 1.0, "comms.timeout": 1.0, "episode.max_time": 20.0}
+    )
+    policy = EntropyPlannerPolicy(env, 0, allocation="dwaa", **event)
+    obs, infos = env.reset(seed=0)
+    policy.reset(0)
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy.act(obs, infos))
+    assert len(policy.overlap_shares) > 1  # more than the first team round
+    assert policy.overlap_shares[0] == 0.0  # the common prior, divided by all four
+    assert policy.metrics()["max_overlap_map_share"] > 0.5
+
+
 def test_dwaa_redivides_among_the_survivors() -> None:
     env, policy = _run(
         {"variant": "consistent"},
