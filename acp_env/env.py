@@ -122,7 +122,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     ``collisions_robot_robot``, ``collisions_robot_wall`` (int, events this step), ``entropy``
     (float, [nats]), ``accessible_mass`` (float), ``pf_collapse`` (int, :data:`PF_COLLAPSE`:
     0 none, 1 the particles were redrawn, 2 the update was skipped). Decentralised mode adds
-    ``msgs_delivered``, ``msgs_dropped``, ``msgs_late`` (int, network totals this step) and
+    ``msgs_delivered``, ``msgs_dropped``, ``msgs_late``, ``msgs_relayed`` (int, network totals
+    this step) and
     ``teammates_believed_alive`` (int); there ``entropy``, ``accessible_mass`` and
     ``pf_collapse`` are those of the robot's own filter.
 
@@ -491,8 +492,13 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             robot_mass = np.full(self.n_robots, mass)
             robot_entropy = np.full(self.n_robots, entropy)
         else:
-            robot_mass = np.array([pf.accessible_mass() for pf in self.beliefs])
-            robot_entropy = np.array([pf.spatial_entropy(cell) for pf in self.beliefs])
+            same = zip(self._beliefs.same_as_oracle(), self.beliefs, strict=True)
+            robot_mass, robot_entropy = np.array(  # a filter known to be the oracle's: its values
+                [
+                    (mass, entropy) if s else (pf.accessible_mass(), pf.spatial_entropy(cell))
+                    for s, pf in same
+                ]
+            ).T
         return BeliefSummary(mass, entropy, robot_mass, robot_entropy)
 
     def _reward(
@@ -550,8 +556,10 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             self.belief.weights,
         )
         if not self._beliefs.shared:  # each robot sees its own belief (state() the oracle's)
-            for o, pf in zip(obs, self.beliefs, strict=True):
-                o["belief"][0] = self._obs_builder.density(pf.positions, pf.weights)
+            same = self._beliefs.same_as_oracle()  # those already hold the oracle's raster
+            for o, pf, s in zip(obs, self.beliefs, same, strict=True):
+                if not s:
+                    o["belief"][0] = self._obs_builder.density(pf.positions, pf.weights)
         self._state_vectors = np.stack([o["state"] for o in obs])
         self._global_state = None  # built on demand by state()
         return {a: obs[self._index[a]] for a in self.agents}

@@ -343,6 +343,9 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         self.overlaps: list[int] = []
         self.unassigned: list[int] = []
         self.overlap_shares: list[float] = []  # differing beliefs: share of cells claimed twice
+        # each robot's last division as (pool positions (k, 2) [m], kept (k,) bool), for the
+        # overlap of beliefs that differ (its filter has moved on since; issue 15)
+        self._partitions: dict[int, tuple[FloatArray, NDArray[np.bool_]]] = {}
         self.belief_source.reset(self.rng)
 
     @property
@@ -377,17 +380,29 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         """Each robot's subset of the belief it allocates on, dividing among the team it
         believes alive (shared belief, no failures: the paper's one division for all)."""
         for i in robots:
-            pf = self.belief_source.allocation_filter(i)
-            pool = self._pool(pf)
-            mine = self.allocator.subset(self.env, i, pf.positions[pool], pf.weights[pool])
+            pf, pool, mine = self._division(i)
             self._allocated_on[i] = pf
             self._subsets[i] = pool[mine]
+            self._partitions[i] = (pf.positions[pool], np.isin(np.arange(len(pool)), mine))
 
-    def _count_overlap(self, robots: list[int]) -> None:
+    def _division(self, i: int) -> tuple[ParticleFilter, NDArray[np.intp], IntArray]:
+        """Robot i's division now: the belief it allocates on, the pool it divides (indices
+        of that belief) and the places in the pool of those it keeps (in the allocator's
+        order: the planner draws among them)."""
+        pf = self.belief_source.allocation_filter(i)
+        pool = self._pool(pf)
+        mine = self.allocator.subset(self.env, i, pf.positions[pool], pf.weights[pool])
+        return pf, pool, mine
+
+    def _count_overlap(
+        self,
+        robots: list[int],
+        divisions: dict[int, tuple[FloatArray, NDArray[np.bool_]]] | None = None,
+    ) -> None:
         """Particles claimed twice and left out at this round. On one common belief: by the
         allocator, over its pool. On beliefs that differ (decentralised): the oracle's particles
         in map cells claimed by two robots or by none, and the share of claimed cells claimed
-        twice."""
+        twice, from each robot's last division (or the given ``divisions``)."""
         if not robots:
             return
         if self.belief_source.common:
@@ -395,11 +410,8 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             pool = self._pool(pf)
             twice, nobody = self.allocator.overlap(robots, pf.positions[pool], pf.weights[pool])
         else:
-            partitions = []
-            for i in robots:
-                pf = self._allocated_on[i]
-                pool = self._pool(pf)
-                partitions.append((pf.positions[pool], np.isin(pool, self._subsets[i])))
+            divisions = self._partitions if divisions is None else divisions
+            partitions = [divisions[i] for i in robots if i in divisions]
             oracle = self.env.belief
             twice, nobody, share = overlap_against_oracle(
                 partitions, oracle.positions[self._pool(oracle)], self.env.floorplan
@@ -429,6 +441,14 @@ class EntropyPlannerPolicy(ScriptedPolicy):
     def _plan_robot(self, i: int, positions: FloatArray) -> FloatArray:
         if self.allocator.allocates:
             self._allocate([i])
+            if not self.belief_source.common:
+                # beliefs differ: compare the divisions every robot would make now (issue 15)
+                alive = [k for k in range(self.n_robots) if self.env.alive[k]]
+                now: dict[int, tuple[FloatArray, NDArray[np.bool_]]] = {}
+                for k in alive:
+                    pf, pool, mine = self._division(k)
+                    now[k] = (pf.positions[pool], np.isin(np.arange(len(pool)), mine))
+                self._count_overlap(alive, now)
         return self._plan_path(i, positions)
 
     def _plan_path(self, i: int, positions: FloatArray) -> FloatArray:
