@@ -75,13 +75,14 @@ def test_ids_are_stable_and_depend_on_every_part_of_the_identity() -> None:
 
 # Ids of episodes of results folders written before specs held the typed scenario config (the
 # dict of its JSON dump then): these folders must still resume. A deliberate change of what an
-# episode is (a scenario file, a config default) changes them, and then these pins with it.
+# episode is (a scenario file, a config default, a new config field) changes them, and then
+# these pins with it. Last change: issue 15's comms.cell / comms.hops / comms.liveness.
 PINNED_SMOKE_IDS = [
-    ("random", 0, "f5e168ecb2d27e6f"),
-    ("random", 1, "94b106b4dd9ff983"),
-    ("pf_dwaa", 0, "70d6337617c54604"),
+    ("random", 0, "e1b9ab868f057e93"),
+    ("random", 1, "70f2782d662ec502"),
+    ("pf_dwaa", 0, "8be32d7f2cef8622"),
 ]
-PINNED_IDS = ["7548699e169bef25", "dc319b9072f21c39", "426aba8433a36e99", "4657d45c0b7f87b0"]
+PINNED_IDS = ["130ee3e8c892c9b0", "205080ea3bd616a4", "4754106dcc8a6df8", "49cbe95f5a21455d"]
 
 
 def test_ids_of_existing_results_folders_stay_what_they_were() -> None:
