@@ -97,7 +97,7 @@ _T27 = 134217729.0  # 2**27 + 1, Veltkamp's split
 # ------------------------------------------------------------------------------ numerics
 
 
-@inline
+@helper
 def _norm_core(a: float, b: float, mx: float) -> float:
     """CPython 3.11's ``vector_norm`` for two finite non-negative coordinates, max ``mx`` > 0
     in the normal range."""
@@ -139,7 +139,7 @@ def _norm_core(a: float, b: float, mx: float) -> float:
     return (h + x / (2.0 * h)) / scale
 
 
-@inline
+@helper
 def _py_norm(dx: float, dy: float) -> float:
     """``math.hypot(dx, dy)`` (= ``math.dist`` of two points) exactly as CPython computes it
     (its correctly rounded algorithm, not libm's ``hypot``)."""
@@ -177,7 +177,7 @@ def _p1evl(x: float, c: np.ndarray) -> float:
     return acc
 
 
-@inline
+@helper
 def _erfc(a: float) -> float:
     """``scipy.special.erfc`` (cephes), bit for bit (as in ``acp_env._kernels.env``)."""
     if math.isnan(a):
@@ -270,6 +270,33 @@ def _pairwise_sum(a: np.ndarray, n: int) -> float:
     return 0.0 + values[0]
 
 
+@helper
+def _bisect(a: np.ndarray, x: float, right: bool) -> int:
+    """``bisect.bisect_left`` (``right``: ``bisect_right``) of ``x`` in the sorted ``a``."""
+    lo, hi = 0, a.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if a[mid] < x or (right and a[mid] == x):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@helper
+def _stable_order(keys: np.ndarray) -> np.ndarray:
+    """``np.argsort(keys, kind="stable")`` for a few keys (insertion sort; no NaN)."""
+    n = keys.size
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        j = i
+        while j > 0 and keys[order[j - 1]] > keys[i]:
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = i
+    return order
+
+
 # ------------------------------------------------------------------------------ geometry
 
 
@@ -310,7 +337,7 @@ def _clearance_at(x: float, y: float, raster: np.ndarray, fparams: np.ndarray) -
     rows, cols = raster.shape
     c = min(max(int((x - fparams[F_OX]) / cs), 0), cols - 1)
     r = min(max(int((y - fparams[F_OY]) / cs), 0), rows - 1)
-    return float(raster[r, c])
+    return np.float64(raster[r, c])
 
 
 @helper
@@ -391,9 +418,9 @@ def _reading(
     e^v·v``; returns the number of particles in range."""
     r = fparams[F_MAX_RANGE]
     centre = x if iparams[I_AXIS] == 0 else y
-    lo = np.searchsorted(bel_key, centre - r, side="left")
-    hi = np.searchsorted(bel_key, centre + r, side="right")
-    m = 0
+    lo = _bisect(bel_key, centre - r, False)
+    hi = _bisect(bel_key, centre + r, True)
+    m = np.int64(0)
     dist = r_f[V]  # scratch for the distances, overwritten below
     for j in range(lo, hi):
         dx = bel_pos[j, 0] - x
@@ -486,7 +513,7 @@ def _pull(x: float, y: float, pull_x: np.ndarray, pull_y: np.ndarray) -> float:
     root of the least dx² + dy²), by a sweep outwards along x (particles sorted by x)."""
     n = pull_x.size
     best = math.inf
-    j0 = np.searchsorted(pull_x, x)
+    j0 = _bisect(pull_x, x, False)
     for j in range(j0, n):
         dx = pull_x[j] - x
         if dx * dx >= best:
@@ -536,7 +563,7 @@ def _child_stats(
     return s_p + math.log(ratio), b
 
 
-@inline
+@helper
 def _key(
     p: int,
     x: float,
@@ -560,7 +587,7 @@ def _key(
     return fstate[KEY, p] + (s - b - fparams[F_OFFSET])
 
 
-@inline
+@helper
 def _own_slots(k: int, w: int, istate: np.ndarray, slots: np.ndarray) -> None:
     """``Tree.own_slots`` of one node padded to width w (padding: slot 0)."""
     start, n = istate[OWN_START, k], istate[OWN_LEN, k]
@@ -571,7 +598,7 @@ def _own_slots(k: int, w: int, istate: np.ndarray, slots: np.ndarray) -> None:
 # ------------------------------------------------------------------------------ tree
 
 
-@inline
+@helper
 def _link(child: int, parent: int, istate: np.ndarray) -> None:
     head = istate[HEAD, parent]
     istate[NEXT, child] = head
@@ -582,7 +609,7 @@ def _link(child: int, parent: int, istate: np.ndarray) -> None:
     istate[PARENT, child] = parent
 
 
-@inline
+@helper
 def _unlink(child: int, istate: np.ndarray) -> None:
     parent, nxt, prv = istate[PARENT, child], istate[NEXT, child], istate[PREV, child]
     if prv >= 0:
@@ -635,7 +662,7 @@ def _recompute(
     level's readings padded to its widest)."""
     for lev in range(n_levels):
         lo, hi = lbounds[lev], lbounds[lev + 1]
-        w = 0
+        w = np.int64(0)
         for i in range(lo, hi):
             w = max(w, istate[OWN_LEN, queue[i]])
         for i in range(lo, hi):
@@ -699,7 +726,7 @@ def _rewire(
         is_ancestor[k] = True
         k = istate[PARENT, k]
     cand = np.empty(n_near, np.int64)
-    n_cand, w = 0, 0
+    n_cand, w = np.int64(0), np.int64(0)
     for i in range(n_near):
         q = near_ids[i]
         if not is_ancestor[q]:
@@ -711,7 +738,7 @@ def _rewire(
     slots = scratch
     better = np.empty(n_cand, np.int64)
     better_keys = np.empty(n_cand)
-    n_better = 0
+    n_better = np.int64(0)
     for i in range(n_cand):
         q = cand[i]
         _own_slots(q, w, istate, slots)
@@ -797,7 +824,7 @@ def _choose_parent(
     """``rrt_star.choose_parent``: ``(parent or -1, s, b, key)``."""
     node_cost = iparams[I_NODE_COST] != 0
     cand = np.empty(n_near, np.int64)
-    n_cand = 0
+    n_cand = np.int64(0)
     for i in range(n_near):
         if istate[DEPTH, near_ids[i]] < iparams[I_DEPTH_LIMIT]:
             cand[n_cand] = near_ids[i]
@@ -815,7 +842,7 @@ def _choose_parent(
         )
         ss[i], bs[i] = s, b
         keys[i] = _key(cand[i], x, y, pull, s, b, nodes, fstate, fparams, node_cost)
-    order = np.argsort(keys, kind="mergesort")
+    order = _stable_order(keys)
     best = order[0]
     q = cand[best]
     radius, slack = fparams[F_RADIUS], fparams[F_SLACK]
@@ -888,7 +915,7 @@ def _add(
     return k
 
 
-@inline
+@helper
 def _done(fstate: np.ndarray, istate: np.ndarray, n: int, iparams: np.ndarray) -> bool:
     """``rrt_star._done`` once informative: the rule's path has >= horizon edges."""
     leaf = 0
@@ -905,7 +932,7 @@ def _done(fstate: np.ndarray, istate: np.ndarray, n: int, iparams: np.ndarray) -
     return istate[DEPTH, leaf] >= iparams[I_HORIZON]
 
 
-@inline
+@helper
 def _nearest(
     px: float, py: float, nodes: np.ndarray, istate: np.ndarray, n: int, depth_limit: int
 ) -> int:
@@ -920,7 +947,7 @@ def _nearest(
     return i_near
 
 
-@inline
+@helper
 def _steer(fx: float, fy: float, px: float, py: float, step: float) -> tuple[float, float]:
     """``rrt_star.steer``: ``step`` [m] from (fx, fy) towards (px, py), or (px, py) if closer."""
     dx, dy = px - fx, py - fy
@@ -931,12 +958,12 @@ def _steer(fx: float, fy: float, px: float, py: float, step: float) -> tuple[flo
     return fx + dx * scale, fy + dy * scale
 
 
-@inline
+@helper
 def _near(
     x: float, y: float, nodes: np.ndarray, n: int, r_near: float, i_near: int, out: np.ndarray
 ) -> int:
     """``rrt_star.near`` into ``out`` (sorted), ``i_near`` always included; returns the count."""
-    n_near, found = 0, False
+    n_near, found = np.int64(0), False
     for k in range(n):
         dx, dy = nodes[k, 0] - x, nodes[k, 1] - y
         if dx * dx + dy * dy <= r_near * r_near:
