@@ -528,7 +528,7 @@ def sum_log_likelihood(
     total = np.zeros(n)
     for q in range(pair_point.size):
         total[pair_point[q]] += values[q] - finite_rest[pair_robot[q]]
-    rest_sum = pairwise_sum(finite_rest, 0, m)
+    rest_sum = pairwise_sum(finite_rest, np.int64(0), np.int64(m))
     for j in range(n):
         total[j] += rest_sum
     for i in range(m):
@@ -772,13 +772,13 @@ def accessible_mass(weights: np.ndarray, rects: np.ndarray, rect_accessible: np.
     """``ParticleFilter.accessible_mass``: numpy's sum of the weights of particles whose free
     rectangle (``rects`` (N,), -1 in a wall) is accessible (``rect_accessible`` (K,) bool)."""
     picked = np.empty(weights.size)
-    n = 0
+    n = np.int64(0)  # not 0: numba would first compile pairwise_sum for a Literal[int]
     for i in range(weights.size):
         k = rects[i]
         if k >= 0 and rect_accessible[k]:
             picked[n] = weights[i]
             n += 1
-    return pairwise_sum(picked, 0, n)
+    return pairwise_sum(picked, np.int64(0), n)
 
 
 @kernel

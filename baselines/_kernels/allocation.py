@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from acp_env._kernels import inline, kernel
+from acp_env._kernels import helper, inline, kernel
 
 
 @inline
@@ -64,6 +64,30 @@ def neg_sq_distances(points: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> np.n
     return keys
 
 
+@helper
+def _stable_argsort(key: np.ndarray) -> np.ndarray:
+    """``np.argsort(key, kind="stable")`` of a float64 key without NaN (bottom-up merge sort: a
+    few lines to compile instead of numpy's sort machinery; indices < 2**53 sort exactly)."""
+    n = key.size
+    order = np.arange(n)
+    tmp = np.empty(n, np.int64)
+    width = 1
+    while width < n:
+        for lo in range(0, n, 2 * width):
+            mid, hi = min(lo + width, n), min(lo + 2 * width, n)
+            i, j = lo, mid
+            for k in range(lo, hi):
+                if i < mid and (j >= hi or key[order[j]] >= key[order[i]]):
+                    tmp[k] = order[i]
+                    i += 1
+                else:
+                    tmp[k] = order[j]
+                    j += 1
+        order, tmp = tmp, order
+        width *= 2
+    return order
+
+
 @inline
 def _stabilise(order: np.ndarray, key: np.ndarray) -> None:
     """Make an ``argsort`` of ``key`` stable in place: runs of equal keys in index order.
@@ -77,7 +101,7 @@ def _stabilise(order: np.ndarray, key: np.ndarray) -> None:
         while b < n and key[order[b]] == key[order[a]]:
             b += 1
         if b - a > 1:
-            order[a:b] = np.sort(order[a:b])
+            order[a:b] = order[a:b][_stable_argsort(order[a:b].astype(np.float64))]
         a = b
 
 
@@ -179,11 +203,11 @@ def consistent_owners(
         while b < n and keys[0, order[b]] == keys[0, order[a]]:
             b += 1
         if b - a > 1:
-            run = np.sort(order[a:b])
+            run = order[a:b][_stable_argsort(order[a:b].astype(np.float64))]
             across = np.empty(b - a)
             for r in range(b - a):
                 across[r] = keys[1, run[r]]
-            order[a:b] = run[np.argsort(across, kind="mergesort")]
+            order[a:b] = run[_stable_argsort(across)]
         a = b
     after = np.empty(n)
     acc = 0.0

@@ -507,7 +507,7 @@ def _visibility(
                 break
 
 
-@helper
+@inline
 def _pull(x: float, y: float, pull_x: np.ndarray, pull_y: np.ndarray) -> float:
     """Distance [m] from (x, y) to the nearest particle (``cKDTree.query``'s value: the square
     root of the least dx² + dy²), by a sweep outwards along x (particles sorted by x)."""
@@ -609,7 +609,7 @@ def _link(child: int, parent: int, istate: np.ndarray) -> None:
     istate[PARENT, child] = parent
 
 
-@helper
+@inline
 def _unlink(child: int, istate: np.ndarray) -> None:
     parent, nxt, prv = istate[PARENT, child], istate[NEXT, child], istate[PREV, child]
     if prv >= 0:
@@ -620,13 +620,13 @@ def _unlink(child: int, istate: np.ndarray) -> None:
         istate[PREV, nxt] = prv
 
 
-@helper
+@inline
 def _subtree(top: int, istate: np.ndarray, queue: np.ndarray, bounds: np.ndarray) -> int:
     """The subtree of ``top`` level by level into ``queue`` (level i is
     ``queue[bounds[i]:bounds[i+1]]``); returns the number of levels."""
     queue[0] = top
     bounds[0], bounds[1] = 0, 1
-    n_levels, end = 1, 1
+    n_levels, end = np.int64(1), np.int64(1)
     while True:
         lo, hi = bounds[n_levels - 1], bounds[n_levels]
         for i in range(lo, hi):
@@ -915,7 +915,7 @@ def _add(
     return k
 
 
-@helper
+@inline
 def _done(fstate: np.ndarray, istate: np.ndarray, n: int, iparams: np.ndarray) -> bool:
     """``rrt_star._done`` once informative: the rule's path has >= horizon edges."""
     leaf = 0
@@ -932,7 +932,7 @@ def _done(fstate: np.ndarray, istate: np.ndarray, n: int, iparams: np.ndarray) -
     return istate[DEPTH, leaf] >= iparams[I_HORIZON]
 
 
-@helper
+@inline
 def _nearest(
     px: float, py: float, nodes: np.ndarray, istate: np.ndarray, n: int, depth_limit: int
 ) -> int:
@@ -947,7 +947,7 @@ def _nearest(
     return i_near
 
 
-@helper
+@inline
 def _steer(fx: float, fy: float, px: float, py: float, step: float) -> tuple[float, float]:
     """``rrt_star.steer``: ``step`` [m] from (fx, fy) towards (px, py), or (px, py) if closer."""
     dx, dy = px - fx, py - fy
@@ -958,7 +958,7 @@ def _steer(fx: float, fy: float, px: float, py: float, step: float) -> tuple[flo
     return fx + dx * scale, fy + dy * scale
 
 
-@helper
+@inline
 def _near(
     x: float, y: float, nodes: np.ndarray, n: int, r_near: float, i_near: int, out: np.ndarray
 ) -> int:
