@@ -23,7 +23,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    run_bench(quick=args.quick, out=Path(args.out) if args.out else None, backends=backends)
+    suites = [n.strip() for n in args.suites.split(",") if n.strip()] if args.suites else None
+    try:
+        run_bench(
+            quick=args.quick,
+            out=Path(args.out) if args.out else None,
+            backends=backends,
+            suites=suites,
+        )
+    except ValueError as exc:
+        print(f"acp bench: --suites {args.suites!r}: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 
@@ -63,6 +73,12 @@ def register(sub: Any) -> None:
         metavar="LIST",
         help="compute backends measured side by side in the env, PF and planner suites "
         "(default: %(default)s)",
+    )
+    p.add_argument(
+        "--suites",
+        default=None,
+        metavar="LIST",
+        help="comma-separated suites to run (default: every registered suite)",
     )
     p.set_defaults(func=cmd_bench)
 

@@ -38,6 +38,7 @@ __all__ = [
     "record",
     "run_bench",
     "run_suites",
+    "select_suites",
     "speedups",
 ]
 
@@ -277,18 +278,36 @@ def _run_all(suites: Mapping[str, Suite], quick: bool, backends: Sequence[str]) 
     return records
 
 
+def select_suites(available: Mapping[str, Suite], names: Sequence[str] | None) -> dict[str, Suite]:
+    """The suites named (all if ``names`` is None), in sorted order; raises ``ValueError``
+    naming the unknown ones and the available ones."""
+    if names is None:
+        return dict(available)
+    unknown = sorted(set(names) - set(available))
+    if unknown:
+        raise ValueError(
+            f"unknown benchmark suite(s) {', '.join(unknown)}; available: {', '.join(available)}"
+        )
+    return {name: suite for name, suite in available.items() if name in names}
+
+
 def run_bench(
-    quick: bool = False, out: Path | None = None, backends: Sequence[str] = ("numpy", "numba")
+    quick: bool = False,
+    out: Path | None = None,
+    backends: Sequence[str] = ("numpy", "numba"),
+    suites: Sequence[str] | None = None,
 ) -> list[Record]:
     """Run every ``acp_env.benchmarks`` suite; print the table and return the records.
 
-    ``quick`` runs tiny budgets (a smoke run); ``out`` also writes the records as a JSON list.
+    ``quick`` runs tiny budgets (a smoke run); ``out`` also writes the records as a JSON list;
+    ``suites`` selects suites by name (default: all; unknown names raise ``ValueError``).
     The backend-dependent suites (:data:`BACKEND_SUITES`) run once per backend in ``backends``
     (numba is skipped if it is not available), and ``backend_speedup`` records compare them;
     every kernel is compiled before anything is timed.
     """
     from acp_env.backend import numba_available, warmup
 
+    selected = select_suites(discover_suites(), suites)
     info = machine_info()
     print(
         f"acp bench{' --quick' if quick else ''}: "
@@ -299,7 +318,7 @@ def run_bench(
     if numba_available():
         print(f"  warm-up (compile or load every kernel): {warmup()['seconds']:.1f} s", flush=True)
     records = [record("machine", 0.0, "-", **info)]
-    records += _run_all(discover_suites(), quick, usable)
+    records += _run_all(selected, quick, usable)
     records += speedups(records)
     print(format_table(records), flush=True)
     if out is not None:

@@ -244,3 +244,40 @@ def test_cli_bench_quick(tmp_path: Path) -> None:
     data = json.loads(out.read_text())
     assert {r["name"] for r in data} >= EXPECTED_NAMES
     assert "env_steps_per_s" in proc.stdout
+
+
+def test_suites_are_selected_by_name_and_unknown_names_are_refused() -> None:
+    from acp_bench.harness import discover_suites, select_suites
+
+    available = discover_suites()
+    assert list(select_suites(available, ["jit", "env"])) == ["env", "jit"]
+    assert select_suites(available, None) == available
+    with pytest.raises(ValueError, match=r"unknown benchmark suite.*nope.*available: .*env"):
+        select_suites(available, ["env", "nope"])
+
+
+def test_cli_bench_runs_only_the_suites_asked_for(tmp_path: Path) -> None:
+    out = tmp_path / "one.json"
+    proc = subprocess.run(
+        [
+            *(sys.executable, "-m", "acp_env.cli", "bench", "--quick", "--backends=numpy"),
+            *("--suites=baselines", f"--out={out}"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    names = {r["name"] for r in json.loads(out.read_text())}
+    assert {"allocate_us", "replan_ms", "episode_realtime_factor"} <= names
+    assert "env_steps_per_s" not in names
+    bad = subprocess.run(
+        [sys.executable, "-m", "acp_env.cli", "bench", "--quick", "--suites=env,nope"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert bad.returncode == 2
+    assert "unknown benchmark suite(s) nope" in bad.stderr
