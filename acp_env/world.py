@@ -141,10 +141,13 @@ class World:
         self._read_bodies()
 
     def _read_bodies(self) -> None:
-        bodies = self.bodies
-        self.positions = np.array([b.position for b in bodies], dtype=np.float64)
-        self.velocities = np.array([b.velocity for b in bodies], dtype=np.float64)
-        self.headings = np.array([b.angle for b in bodies], dtype=np.float64)
+        """Positions, velocities and headings of every body, read in one pass (one array)."""
+        state = np.array(
+            [(*b.position, *b.velocity, b.angle) for b in self.bodies], dtype=np.float64
+        ).reshape(-1, 5)
+        self.positions = state[:, 0:2].copy()
+        self.velocities = state[:, 2:4].copy()
+        self.headings = state[:, 4].copy()
 
     def _check_inside(self) -> None:
         """Raise :class:`PhysicsError` if a robot's centre is outside the accessible region."""
@@ -166,8 +169,9 @@ class World:
         """
         self.robot_robot_events[:] = 0
         self.robot_wall_events[:] = 0
-        for control, body, (vx, vy) in zip(self.controls, self.bodies, velocities, strict=True):
-            control.velocity = (float(vx), float(vy))
+        commands = np.asarray(velocities, dtype=np.float64).tolist()  # Python floats: fast
+        for control, body, (vx, vy) in zip(self.controls, self.bodies, commands, strict=True):
+            control.velocity = (vx, vy)
             if vx * vx + vy * vy > 1e-6:
                 # turn the short way: the gear joint drives body.angle to control.angle
                 target = math.atan2(vy, vx)

@@ -233,6 +233,8 @@ def test_cli_bench_quick(tmp_path: Path) -> None:
             "bench",
             "--quick",
             "--backends=numpy",
+            # the suites of EXPECTED_NAMES; every suite runs in the quick_run fixture already
+            "--suites=env,memory,particle_filter",
             f"--out={out}",
         ],
         capture_output=True,
