@@ -87,8 +87,11 @@ in :mod:`baselines.entropy_tree`; :func:`plan` and :class:`PlanResult` are the A
 Complexity per iteration, n nodes: O(n) vectorised for nearest and near, O(n_near · n_range) for
 choose-parent and the rewire screening (n_range: particles within range of a node),
 O(subtree size · n_range) per rewire, one row copy (n_reach floats) per new node and raster
-samples only for edges the distance field cannot vouch for; memory O(n · n_reach) floats. The
-cost is mostly Python and NumPy call overhead, ~0.1 ms per iteration, nearly independent of N.
+samples only for edges the distance field cannot vouch for; memory O(n · n_reach) floats. In
+this numpy reference (``ACP_BACKEND=numpy``) the cost is mostly Python and NumPy call overhead,
+~0.1 ms per iteration, nearly independent of N; under numba (the default) the growth loop is
+compiled (:mod:`baselines._kernels.rrt`: the same tree, node for node, ~10-20x faster) and
+:func:`plan` only draws the samples and assembles the result.
 
 Determinism: the same ``rng`` state gives the same tree, bit for bit; samples are drawn in blocks
 of 64, so ``n_iterations = k`` builds exactly the tree of the first k iterations of a longer run.
