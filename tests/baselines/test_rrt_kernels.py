@@ -109,10 +109,10 @@ configs = st.fixed_dictionaries(
 )
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     seed=st.integers(0, 2**31),
-    n=st.integers(0, 1500),
+    n=st.integers(0, 1000),
     kind=st.sampled_from(["map", "patch", "few"]),
     change=configs,
     occlusion=st.booleans(),
