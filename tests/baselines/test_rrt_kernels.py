@@ -82,12 +82,15 @@ def assert_same_tree(ref: PlanResult, got: PlanResult) -> None:
 def particles(
     rng: np.random.Generator, n: int, kind: str, floorplan: FloorPlan
 ) -> tuple[FloatArray, FloatArray]:
-    """Particles of one of several shapes: over the whole map, a dense patch, a few."""
+    """Particles of one of several shapes: over the whole map, a dense patch, a few; always at
+    least 3: with a single particle every entropy is 0 and keys tie up to rounding, which
+    the two backends' ``log`` breaks differently (a known limit, in BENCHMARKS.md)."""
+    n = max(n, 3)
     if kind == "map":
         pos = floorplan.sample_free(n, rng)
     elif kind == "patch":
         pos = rng.uniform(-1.5, 1.5, (n, 2)) + floorplan.sample_free(1, rng, True)[0]
-    else:  # at least 3: with one particle every entropy is 0 and keys tie up to rounding
+    else:
         pos = floorplan.sample_free(max(n // 50, 3), rng)
     w = rng.random(len(pos)) ** 2
     if kind == "map" and n > 10:
