@@ -121,8 +121,6 @@ class EnvConfig(_Frozen):
                 f"macro.period_s must be a multiple of the scenario's episode.dt = {dt} s, "
                 f"got {macro.period_s}"
             )
-        if self.controlled is not None:
-            raise ValueError("macro: learning beside scripted robots (controlled) is not supported")
         if self.allocation_channel:
             raise ValueError(
                 "macro: allocation_channel is a raster channel; the macro observation has the "
@@ -290,6 +288,9 @@ class TrainConfig(_Frozen):
     eval: EvalConfig = Field(default_factory=EvalConfig)
     checkpoint: CheckpointConfig = Field(default_factory=CheckpointConfig)
     device: Literal["cpu", "cuda", "auto"] = "cpu"
+    # warm start: the network weights of a trained model (its folder or model.zip; the same
+    # algorithm, spaces and net_arch), e.g. a team policy fine-tuned beside scripted teammates
+    init_from: str | None = Field(default=None, min_length=1)
     torch_threads: int = Field(default=1, ge=1, le=256)  # intra-op threads while training
     progress_bar: bool = True
 

@@ -229,6 +229,9 @@ class Evaluator:
                     deterministic=deterministic,
                     normalizer=normalizer,
                     torch_threads=None,
+                    controlled=env.controlled,
+                    teammates=env.teammates,
+                    teammate_options=env.teammate_options,
                 )
             return SB3Policy(
                 e,

@@ -68,11 +68,11 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
-from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from acp_env.maps import FloorPlan
 from baselines.allocation import consistent_owners
 from baselines.navigation import GridRoutes, PathFollower
+from train.wrappers import MixedTeamEnv, SpacesWrapper
 
 __all__ = [
     "EVENT_KEYS",
@@ -250,8 +250,21 @@ class MacroController:
             own[:] = total
         return total, own
 
-    def observe(self) -> dict[AgentID, dict[str, NDArray[np.float32]]]:
-        """The observation of every robot now (module docstring); sets :attr:`candidates`."""
+    def note_goals(self, agents: Sequence[AgentID], paths: Mapping[AgentID, Any]) -> None:
+        """Set the current goal of scripted robots ``agents`` to the end of their ``paths``
+        (agent -> (n, 2) [m]; a robot without a path keeps its goal): feature 4 of the
+        learners' observation counts teammates' goals whoever drives them."""
+        for a in agents:
+            path = paths.get(a)
+            if path is not None and len(path):
+                i = self.agents.index(a)
+                self.goal_cells[i] = self.grid.cell_of(np.asarray(path)[-1:])[0]
+
+    def observe(
+        self, agents: Sequence[AgentID] | None = None
+    ) -> dict[AgentID, dict[str, NDArray[np.float32]]]:
+        """The observation of every live robot (or of ``agents``) now (module docstring); sets
+        their :attr:`candidates`."""
         env = self.env
         positions = env.robot_positions
         total, own = self._belief_masses()
@@ -262,8 +275,11 @@ class MacroController:
         rel = (self.grid.points[None] - positions[:, None]) / self._extent  # (m, G, 2)
         state = env._state_vectors  # (m, 8) as in the env's own observation
         all_mass = total.sum()
+        wanted = list(env.agents or self.agents) if agents is None else list(agents)
         obs = {}
         for i, agent in enumerate(self.agents):
+            if agent not in wanted:
+                continue
             others = [j for j in range(self.m) if j != i]
             feats = np.zeros((g, N_FEATURES))
             feats[:, 0] = total / total.max() if total.max() > 0 else 0.0
@@ -287,7 +303,7 @@ class MacroController:
                 "goals": feats[self.candidates[i]].astype(np.float32),
                 "state": np.asarray(state[i], dtype=np.float32),
             }
-        return {a: obs[a] for a in env.agents} if env.agents else obs
+        return {a: obs[a] for a in wanted}
 
     def _rank(self, mass: FloatArray, lengths: FloatArray) -> NDArray[np.int64]:
         """Goal cells by decreasing ``mass / (1 + length / distance_scale)``, then nearest."""
@@ -334,13 +350,18 @@ class MacroController:
         return out
 
 
-class MacroActionEnv(BaseParallelWrapper):
+class MacroActionEnv(SpacesWrapper):
     """PettingZoo parallel wrapper: each robot's action is a goal (see the module docstring).
 
     ``MacroActionEnv(acp_env.parallel_env("two_rooms"), period_s=2.0, candidates=8)``;
     ``gamma_step`` discounts the env rewards inside a macro period (use
     :attr:`decision_gamma` = ``gamma_step ** k`` between decisions). Other keywords go to
     :class:`MacroController`.
+
+    **Beside scripted teammates**: wrap a :class:`train.wrappers.MixedTeamEnv`
+    (``MacroActionEnv(MixedTeamEnv(env, scripted=[...]), ...)``); the agents are then its
+    learning robots, the scripted ones act every env step inside the macro period, and their
+    current goals (the ends of their planned paths) fill feature 4 of the learners' goals.
     """
 
     def __init__(self, env: ParallelEnv, gamma_step: float = 1.0, **controller: Any) -> None:
@@ -350,16 +371,18 @@ class MacroActionEnv(BaseParallelWrapper):
         self.controller = MacroController(env, **controller)
         self.gamma_step = gamma_step
         self.decision_gamma = gamma_step**self.controller.steps_per_decision
+        self.mixed = env if isinstance(env, MixedTeamEnv) else None
+        self.possible_agents = list(env.possible_agents)
         self.observation_spaces = dict.fromkeys(
-            env.possible_agents, self.controller.observation_space
+            self.possible_agents, self.controller.observation_space
         )
-        self.action_spaces = dict.fromkeys(env.possible_agents, self.controller.action_space)
+        self.action_spaces = dict.fromkeys(self.possible_agents, self.controller.action_space)
 
-    def observation_space(self, agent: AgentID) -> spaces.Space[Any]:
-        return self.observation_spaces[agent]
-
-    def action_space(self, agent: AgentID) -> spaces.Space[Any]:
-        return self.action_spaces[agent]
+    def _observe(self, agents: Sequence[AgentID]) -> dict[AgentID, Any]:
+        mixed = self.mixed
+        if mixed is not None and mixed.teammate is not None:
+            self.controller.note_goals(mixed.scripted, getattr(mixed.teammate, "paths", {}))
+        return self.controller.observe(agents)
 
     def reset(
         self,
@@ -369,7 +392,7 @@ class MacroActionEnv(BaseParallelWrapper):
         _, infos = self.env.reset(seed=seed, options=options)
         self.controller.reset()
         self.agents = list(self.env.agents)
-        return self.controller.observe(), infos
+        return self._observe(self.agents), infos
 
     def step(
         self, actions: Mapping[AgentID, Any]
@@ -394,7 +417,7 @@ class MacroActionEnv(BaseParallelWrapper):
         discount, n_steps = 1.0, 0
         while n_steps < self.controller.steps_per_decision:
             n_steps += 1
-            _, rewards, terms, truncs, infos = self.env.step(self.controller.commands())
+            _, rewards, terms, truncs, infos = self.env.step(self.controller.commands(live))
             for a in live:
                 totals[a] += discount * float(rewards[a])
                 for key in EVENT_KEYS:
@@ -408,9 +431,8 @@ class MacroActionEnv(BaseParallelWrapper):
             for a in live
         }
         self.agents = list(self.env.agents)
-        obs = self.controller.observe()
-        if not self.agents:  # the episode ended: the final observation of every robot
-            obs = {a: obs[a] for a in live}
+        # the episode ended: the final observation of every robot that was live
+        obs = self._observe(self.agents or live)
         return obs, totals, terms, truncs, out_infos
 
 
@@ -470,14 +492,14 @@ class MacroPolicy:
         self, observations: dict[str, Any], infos: dict[str, dict[str, Any]]
     ) -> dict[str, NDArray[np.float32]]:
         actions: dict[str, NDArray[np.float32]] = {}
-        others = [a for a in observations if a in self.scripted]
-        if others:
-            actions.update(self.teammate.act({a: observations[a] for a in others}, infos))
-            self._note_teammate_goals(others)
         live = [a for a in self.env.agents if a in observations and a in self.controlled]
         if live and self.env.steps % self.controller.steps_per_decision == 0:
             t0 = time.perf_counter()
-            obs = self.controller.observe()
+            # the teammates' goals as of their last action, as MacroActionEnv sees them
+            if self.teammate is not None:
+                paths = getattr(self.teammate, "paths", {})
+                self.controller.note_goals(self.scripted, paths)
+            obs = self.controller.observe(live)
             batch = {key: np.stack([obs[a][key] for a in live]) for key in ("goals", "state")}
             chosen = np.asarray(self.choose(batch)).reshape(-1)
             self.controller.decide({a: int(chosen[j]) for j, a in enumerate(live)})
@@ -485,6 +507,9 @@ class MacroPolicy:
             self._choices += len(chosen)
             self._top_choices += int(np.sum(chosen == 0))
         actions.update(self.controller.commands(live))
+        others = [a for a in observations if a in self.scripted]
+        if others:
+            actions.update(self.teammate.act({a: observations[a] for a in others}, infos))
         if self.env.render_mode is not None:  # draw the learners' routes to their goals
             positions = self.env.robot_positions
             paths = {}
@@ -498,14 +523,6 @@ class MacroPolicy:
             else:  # the scripted teammates annotate their own paths; add the learners'
                 self.env.annotate(paths={**self.env.annotations.get("paths", {}), **paths})
         return actions
-
-    def _note_teammate_goals(self, agents: Sequence[AgentID]) -> None:
-        paths = getattr(self.teammate, "paths", {})
-        for a in agents:
-            path = paths.get(a)
-            if path is not None and len(path):
-                i = self.controller.agents.index(a)
-                self.controller.goal_cells[i] = self.controller.grid.cell_of(path[-1:])[0]
 
     def metrics(self) -> dict[str, Any]:
         """``mean_policy_ms``/``p95_policy_ms`` per decision (observation + choice),

@@ -371,8 +371,28 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False) -> Tra
 
 
 def _fresh(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
-    """A new model on the normalised ``venv``."""
-    return build_model(config, _normalize(config, venv))
+    """A new model on the normalised ``venv``, with the weights of ``init_from`` if given."""
+    model = build_model(config, _normalize(config, venv))
+    if config.init_from is not None:
+        _warm_start(model, Path(config.init_from))
+    return model
+
+
+def _warm_start(model: BaseAlgorithm, source: Path) -> None:
+    """Load the policy (and optimiser) weights of the model at ``source`` into ``model``."""
+    path = source / MODEL_FILE if source.is_dir() else source
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"init_from: {source} is neither a model folder holding {MODEL_FILE} nor a model file"
+        )
+    try:
+        model.set_parameters(str(path), exact_match=True, device=model.device)
+    except (ValueError, RuntimeError, KeyError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(
+            f"init_from: the weights of {path} do not fit this config's network (the same "
+            f"algorithm, observation and action spaces and policy.net_arch are needed): {first}"
+        ) from None
 
 
 def _load_checkpoint(config: TrainConfig, venv: VecEnv, checkpoint: Path) -> BaseAlgorithm:

@@ -44,6 +44,7 @@ __all__ = [
     "AllocationRaster",
     "MixedTeamEnv",
     "SingleRobotEnv",
+    "SpacesWrapper",
     "episode_metrics",
     "make_team_env",
     "with_episode_metrics",
@@ -76,7 +77,26 @@ def episode_metrics(info: Mapping[str, Any]) -> dict[str, Any] | None:
     return None
 
 
-class MixedTeamEnv(BaseParallelWrapper):
+class SpacesWrapper(BaseParallelWrapper):
+    """A PettingZoo parallel wrapper whose spaces are its own ``observation_spaces`` and
+    ``action_spaces`` dicts (agent -> space), set by the subclass's ``__init__``.
+
+    :class:`pettingzoo.utils.wrappers.BaseParallelWrapper` forwards ``observation_space(agent)``
+    and ``action_space(agent)`` to the wrapped env; a wrapper that changes a space (or the set
+    of agents) fills the dicts instead, and this class answers from them.
+    """
+
+    observation_spaces: dict[AgentID, spaces.Space[Any]]
+    action_spaces: dict[AgentID, spaces.Space[Any]]
+
+    def observation_space(self, agent: AgentID) -> spaces.Space[Any]:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: AgentID) -> spaces.Space[Any]:
+        return self.action_spaces[agent]
+
+
+class MixedTeamEnv(SpacesWrapper):
     """Robots in ``scripted`` are driven by the policy ``teammates``; the others are the agents.
 
     ``MixedTeamEnv(env, scripted=["robot_1", "robot_2"], teammates="pf_dwaa")`` exposes only the
@@ -119,14 +139,6 @@ class MixedTeamEnv(BaseParallelWrapper):
         self._seeds = np.random.default_rng()
         self._last_obs: dict[AgentID, Any] = {}
         self._last_infos: dict[AgentID, dict[str, Any]] = {}
-
-    def observation_space(self, agent: AgentID) -> spaces.Space[Any]:
-        space: spaces.Space[Any] = self.observation_spaces[agent]
-        return space
-
-    def action_space(self, agent: AgentID) -> spaces.Space[Any]:
-        space: spaces.Space[Any] = self.action_spaces[agent]
-        return space
 
     def reset(
         self,
@@ -239,7 +251,7 @@ class AllocationRaster:
         }
 
 
-class AllocationChannel(BaseParallelWrapper):
+class AllocationChannel(SpacesWrapper):
     """Parallel wrapper: ``belief`` is ``(5, H, W)``, channel 4 from :class:`AllocationRaster`."""
 
     def __init__(
@@ -252,9 +264,7 @@ class AllocationChannel(BaseParallelWrapper):
         self.observation_spaces = {
             a: self.raster.space(env.observation_space(a)) for a in env.possible_agents
         }
-
-    def observation_space(self, agent: AgentID) -> spaces.Space[Any]:
-        return self.observation_spaces[agent]
+        self.action_spaces = {a: env.action_space(a) for a in env.possible_agents}
 
     def reset(
         self,
@@ -289,21 +299,25 @@ def make_team_env(
     macro: Mapping[str, Any] | None = None,
 ) -> ParallelEnv:
     """The env a learner sees: ``acp_env`` → :class:`MixedTeamEnv` → :class:`AllocationChannel`,
-    or ``acp_env`` → :class:`train.macro.MacroActionEnv` (keywords ``macro``) for goal actions.
+    or ``acp_env`` → :class:`MixedTeamEnv` → :class:`train.macro.MacroActionEnv` (keywords
+    ``macro``) for goal actions.
 
     Each layer is added only when asked for (no scripted robots: no :class:`MixedTeamEnv`).
     """
     env: ParallelEnv = acp_env.parallel_env(
         scenario, render_mode=render_mode, **dict(overrides or {})
     )
+    if scripted:
+        env = MixedTeamEnv(env, scripted, teammates, teammate_options)
     if macro is not None:
-        if scripted or allocation_channel:
-            raise ValueError("macro actions do not combine with scripted robots or the raster")
+        if allocation_channel:
+            raise ValueError(
+                "macro actions do not combine with the allocation raster (the goal features "
+                "hold the allocation: macro.allocation)"
+            )
         from train.macro import MacroActionEnv
 
         return MacroActionEnv(env, **dict(macro))
-    if scripted:
-        env = MixedTeamEnv(env, scripted, teammates, teammate_options)
     if allocation_channel:
         env = AllocationChannel(env, allocation_variant)
     return env
@@ -321,10 +335,16 @@ class SingleRobotEnv(gymnasium.Env[dict[str, NDArray[np.float32]], NDArray[np.fl
     team reward; **termination** and **truncation** are the team's. **Info** is the robot's, with
     the end-of-episode metrics under ``episode_metrics`` (SB3's Monitor owns ``episode``).
 
+    **Macro actions.** With ``macro`` (the :class:`train.macro.MacroActionEnv` keywords, e.g.
+    ``{"period_s": 1.0, "cell": 1.2, "candidates": 8}``) the robot instead picks one of its
+    ranked goal cells every ``period_s`` (``Discrete(K)``; observation ``Dict(goals=Box(0, 1,
+    (K, F)), state=...)``) while the teammates keep acting every env step: one learned robot
+    beside PF-DWAA, for any SB3 algorithm.
+
     **Arguments.** ``scenario`` (name, path, mapping or config), ``controlled`` (the learning
     robot), ``teammates`` and ``teammate_options`` (the scripted policy of the other robots),
     ``allocation_channel`` / ``allocation_variant`` (see :class:`AllocationChannel`),
-    ``render_mode``, ``overrides`` (dotted scenario paths).
+    ``render_mode``, ``overrides`` (dotted scenario paths), ``macro`` (above).
 
     **Seeding.** ``reset(seed=s)`` reproduces the episode bit for bit (env and teammates).
     """
@@ -341,6 +361,7 @@ class SingleRobotEnv(gymnasium.Env[dict[str, NDArray[np.float32]], NDArray[np.fl
         allocation_variant: Literal["paper", "consistent"] = "consistent",
         render_mode: str | None = None,
         overrides: Mapping[str, Any] | None = None,
+        macro: Mapping[str, Any] | None = None,
     ) -> None:
         base = acp_env.parallel_env(scenario, render_mode=render_mode, **dict(overrides or {}))
         if controlled not in base.possible_agents:
@@ -352,7 +373,16 @@ class SingleRobotEnv(gymnasium.Env[dict[str, NDArray[np.float32]], NDArray[np.fl
         team: ParallelEnv = MixedTeamEnv(
             base, [a for a in base.possible_agents if a != controlled], teammates, teammate_options
         )
-        if allocation_channel:
+        if macro is not None:
+            if allocation_channel:
+                raise ValueError(
+                    "macro actions do not combine with the allocation raster (the goal "
+                    "features hold the allocation: macro allocation)"
+                )
+            from train.macro import MacroActionEnv
+
+            team = MacroActionEnv(team, **dict(macro))
+        elif allocation_channel:
             team = AllocationChannel(team, allocation_variant)
         self.team = team
         self.observation_space = team.observation_space(controlled)

@@ -24,6 +24,7 @@ from train.macro_sb3 import ModelChooser
 from train.policy import make_sb3_policy
 from train.trainer import train
 from train.vec_env import SharedPolicyVecEnv, TeamSpec
+from train.wrappers import MixedTeamEnv
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
@@ -287,8 +288,10 @@ def test_macro_config_errors_name_the_field(small_scenario: ScenarioConfig, tmp_
     raw = _tiny_macro(small_scenario, tmp_path)
     with pytest.raises(TrainConfigError, match=r"macro\.period_s must be a multiple"):
         load_train_config(raw, {"env.macro.period_s": 0.3})
-    with pytest.raises(TrainConfigError, match="scripted robots"):
-        load_train_config(raw, {"env.controlled": ["robot_0"]})
+    with pytest.raises(TrainConfigError, match="allocation_channel"):
+        load_train_config(raw, {"env.allocation_channel": True})
+    mixed = load_train_config(raw, {"env.controlled": ["robot_0"], "env.teammates": "random"})
+    assert mixed.env.scripted == ("robot_1",) and mixed.n_slots == 2  # 2 copies x 1 learner
     with pytest.raises(TrainConfigError, match="best_mode"):
         load_train_config(raw, {"eval.modes": ["sampled"]})
 
@@ -322,8 +325,12 @@ def test_mixed_team_macro_robot_beside_scripted_teammates() -> None:
     )
     obs, infos = env.reset(seed=4)
     rule.reset(seed=4)
-    actions = rule.act(obs, infos)
-    assert set(actions) == set(env.agents)
+    for _ in range(rule.controller.steps_per_decision):  # one period: the teammates plan
+        actions = rule.act(obs, infos)
+        assert set(actions) == set(env.agents)
+        obs, _, _, _, infos = env.step(actions)
+    assert np.all(rule.controller.goal_cells[1:] == -1)  # not yet seen by a decision
+    rule.act(obs, infos)  # the second decision sees the goals of the teammates' last plans
     # the scripted robots' goals (their paths' ends) are in the learner's observation
     assert np.all(rule.controller.goal_cells[1:] >= 0)
     first = run_episode(env, rule, seed=9).metrics
@@ -333,13 +340,66 @@ def test_mixed_team_macro_robot_beside_scripted_teammates() -> None:
         MacroPolicy(env, _greedy_rule, controlled=["robot_9"])
 
 
+def test_macro_env_over_a_mixed_team_steps_the_scripted_robots_inside_the_period() -> None:
+    scripted = ["robot_1", "robot_2", "robot_3"]
+    options = {"reachable_only": True}
+    parallel_api_test(
+        MacroActionEnv(MixedTeamEnv(_env(), scripted, "pf_dwaa", options), period_s=1.0),
+        num_cycles=5,
+    )
+    env = MacroActionEnv(MixedTeamEnv(_env(), scripted, "pf_dwaa", options), period_s=1.0)
+    obs, _ = env.reset(seed=3)
+    assert list(obs) == env.possible_agents == ["robot_0"]
+    assert np.all(env.controller.goal_cells == -1)
+    start = env.unwrapped.robot_positions.copy()
+    obs, rewards, _, _, infos = env.step({"robot_0": 0})
+    assert set(obs) == set(rewards) == {"robot_0"} and infos["robot_0"]["macro_env_steps"] == 5
+    moved = np.linalg.norm(env.unwrapped.robot_positions - start, axis=1)
+    assert np.all(moved > 0)  # the learner and its three PF-DWAA teammates moved
+    # feature 4 of the learner's goals: the teammates' current goals (their paths' ends)
+    assert np.all(env.controller.goal_cells[1:] >= 0)
+    goals = env.controller.goal_cells[1:]
+    counts = np.bincount(goals, minlength=env.controller.grid.n_goals) / 3
+    assert np.allclose(obs["robot_0"]["goals"][:, 4], counts[env.controller.candidates[0]])
+    with pytest.raises(ValueError, match="every live robot"):
+        env.step({"robot_0": 0, "robot_1": 0})
+
+
+def test_macro_policy_beside_teammates_replays_the_mixed_wrapper_episode() -> None:
+    """A learner among scripted teammates: MacroPolicy in the plain env sees and does what
+    MacroActionEnv(MixedTeamEnv(...)) does, step for step (lawnmower teammates: no RNG)."""
+    overrides = {"episode.max_time": 30.0}
+    mixed = MixedTeamEnv(_env(**overrides), ["robot_1", "robot_3"], "lawnmower")
+    wrapped = MacroActionEnv(mixed, period_s=1.0, candidates=8)
+    obs, _ = wrapped.reset(seed=5)
+    while wrapped.agents:
+        live = list(wrapped.agents)
+        batch = {k: np.stack([obs[a][k] for a in live]) for k in ("goals", "state")}
+        chosen = _greedy_rule(batch)
+        obs, _, _, _, _ = wrapped.step({a: int(chosen[j]) for j, a in enumerate(live)})
+    plain = _env(**overrides)
+    policy = MacroPolicy(
+        plain,
+        _greedy_rule,
+        controlled=["robot_0", "robot_2"],
+        teammates="lawnmower",
+        period_s=1.0,
+        candidates=8,
+    )
+    result = run_episode(plain, policy, 5)
+    expected = wrapped.unwrapped.last_episode_metrics
+    for key in ("steps", "final_accessible_mass", "collisions_robot_robot", "completion_time_s"):
+        assert result.metrics[key] == expected[key]
+    assert result.metrics["n_decisions"] == 30
+
+
 @pytest.mark.parametrize(
     ("name", "term"), [("no_time", "reward.time"), ("no_contact", "reward.collision")]
 )
 def test_reward_ablations_remove_one_term_on_the_main_runs_schedule(name: str, term: str) -> None:
     from acp_env.config import config_dir
 
-    main = load_train_config(config_dir() / "train" / "macro_two_rooms.yaml")
+    main = load_train_config(config_dir() / "train" / "ablations" / "coarse.yaml")
     ablation = load_train_config(config_dir() / "train" / "ablations" / f"{name}.yaml")
     changed = {
         k for k in main.env.overrides if main.env.overrides[k] != ablation.env.overrides.get(k)
@@ -372,7 +432,7 @@ def test_eval_modes_and_the_former_deterministic_flag(
 def test_action_space_ablation_only_unranks_the_candidates() -> None:
     from acp_env.config import config_dir
 
-    main = load_train_config(config_dir() / "train" / "macro_two_rooms.yaml")
+    main = load_train_config(config_dir() / "train" / "ablations" / "coarse.yaml")
     grid = load_train_config(config_dir() / "train" / "ablations" / "grid.yaml")
     assert grid.env.macro is not None and main.env.macro is not None
     assert grid.env.macro.candidates is None and main.env.macro.candidates == 8

@@ -122,6 +122,44 @@ def test_single_robot_env_with_dwaa_teammates(small_scenario: ScenarioConfig) ->
     gym_check_env(env, skip_render_check=True)
 
 
+def test_single_robot_macro_env_passes_checkers(small_scenario: ScenarioConfig) -> None:
+    macro = {"period_s": 1.0, "cell": 1.0, "candidates": 4}
+    env = SingleRobotEnv(small_scenario, controlled="robot_1", teammates="random", macro=macro)
+    gym_check_env(env, skip_render_check=True)
+    sb3_check_env(env)
+    assert env.action_space == gymnasium.spaces.Discrete(4)
+    assert env.observation_space["goals"].shape == (4, 10)
+    env.reset(seed=0)
+    start = env.team.unwrapped.robot_positions.copy()
+    _, _, _, _, info = env.step(0)
+    assert info["macro_env_steps"] == 5  # one decision = 1 s = 5 env steps, teammates included
+    moved = np.linalg.norm(env.team.unwrapped.robot_positions - start, axis=1)
+    assert moved[0] > 0 and moved[1] > 0  # a scripted teammate and the learner both moved
+    with pytest.raises(ValueError, match="allocation raster"):
+        SingleRobotEnv(small_scenario, teammates="random", macro=macro, allocation_channel=True)
+
+
+def test_wrappers_answer_their_own_spaces(small_scenario: ScenarioConfig) -> None:
+    """MixedTeamEnv, AllocationChannel and MacroActionEnv share SpacesWrapper's accessors."""
+    from train.macro import MacroActionEnv
+    from train.wrappers import SpacesWrapper
+
+    base = acp_env.parallel_env(small_scenario)
+    mixed = MixedTeamEnv(base, ["robot_0"], "random")
+    macro = MacroActionEnv(
+        MixedTeamEnv(acp_env.parallel_env(small_scenario), ["robot_0"], "random")
+    )
+    channel = AllocationChannel(acp_env.parallel_env(small_scenario))
+    for env in (mixed, macro, channel):
+        assert isinstance(env, SpacesWrapper)
+        for a in env.possible_agents:
+            assert env.observation_space(a) is env.observation_spaces[a]
+            assert env.action_space(a) is env.action_spaces[a]
+    assert mixed.possible_agents == macro.possible_agents == ["robot_1"]
+    assert channel.observation_space("robot_0")["belief"].shape[0] == 5
+    assert channel.action_space("robot_0") == base.action_space("robot_0")
+
+
 def test_single_robot_env_bad_robot(small_scenario: ScenarioConfig) -> None:
     with pytest.raises(ValueError, match="unknown robot"):
         SingleRobotEnv(small_scenario, controlled="robot_5", teammates="random")

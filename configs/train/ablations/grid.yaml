@@ -1,4 +1,4 @@
-# Action-space ablation (issue 14): configs/train/macro_two_rooms.yaml with unranked candidates
+# Action-space ablation (issue 14): configs/train/ablations/coarse.yaml (the previous design: 2 m cells every 2 s) with unranked candidates
 # (all 80 goal cells in a fixed order: "go to cell k"), for the main run's first 40,960
 # decisions (a small budget), evaluated at the end on the same 5 held-out seeds. README.md, "A
 # learned team that beats PF-DWAA", has the table.

@@ -1,4 +1,4 @@
-# Reward ablation (issue 14): configs/train/macro_two_rooms.yaml without the contact term, for the main
+# Reward ablation (issue 14): configs/train/ablations/coarse.yaml (the previous design: 2 m cells every 2 s) without the contact term, for the main
 # run's first 40,960 decisions (a small budget), evaluated at the end on the same 5 held-out
 # seeds. README.md, "A learned team that beats PF-DWAA", has the table.
 # Macro-action PPO on the paper's two_rooms (V-A, the authors' geometry), issue 14: every 2 s each
