@@ -162,6 +162,9 @@ class PolicyConfig(_Frozen):
     net_arch: list[int] = Field(default_factory=lambda: [64, 64])  # pi and vf (or qf) layers
     activation: Literal["tanh", "relu"] = "tanh"
     log_std_init: float = Field(default=0.0, ge=-10.0, le=2.0)  # PPO's initial action log-std
+    # macro actions with ranked candidates (PPO): the initial probability of candidate 0, the
+    # top-ranked goal (the other K - 1 share the rest equally); None: SB3's near-uniform start
+    top_candidate_prior: float | None = Field(default=None, gt=0.0, lt=1.0)
 
     @model_validator(mode="after")
     def _check(self) -> PolicyConfig:
@@ -306,6 +309,13 @@ class TrainConfig(_Frozen):
             raise ValueError(
                 f"eval.first_seed: the held-out seeds [{first}, {last}) overlap the "
                 f"training seeds [{self.seed}, {self.seed + self.env.copies})"
+            )
+        if self.policy.top_candidate_prior is not None and (
+            self.algorithm != "ppo" or self.env.macro is None or self.env.macro.candidates is None
+        ):
+            raise ValueError(
+                "policy.top_candidate_prior needs PPO over ranked macro candidates "
+                "(env.macro.candidates: an integer)"
             )
         if self.algorithm == "ppo" and self.hyperparameters.n_steps * self.n_slots < 2:
             raise ValueError("ppo.n_steps x slots must be > 1 (SB3 needs 2 samples per rollout)")

@@ -169,7 +169,29 @@ def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
         verbose=0,
         **hyperparameters,
     )
+    if config.policy.top_candidate_prior is not None:
+        set_top_candidate_prior(model, config.policy.top_candidate_prior)
     return model
+
+
+def set_top_candidate_prior(model: BaseAlgorithm, p: float) -> None:
+    """Start a ``Discrete(K)`` PPO policy at P(action 0) = ``p``, (1 - p) / (K - 1) for the rest.
+
+    The action head's bias becomes those log-probabilities; SB3 initialises its weights with an
+    orthogonal gain of 0.01, so the initial logits are the bias up to ~1e-2 whatever the input.
+    With ranked macro candidates action 0 is the top-ranked goal: the policy starts as the
+    untrained rule ``macro_greedy`` (its most probable action) and learns when to deviate.
+    """
+    import torch
+
+    head = model.policy.action_net
+    k = int(head.out_features)
+    if k < 2:
+        raise ValueError(f"top_candidate_prior needs at least 2 actions, the policy has {k}")
+    logits = torch.full((k,), math.log((1.0 - p) / (k - 1)))
+    logits[0] = math.log(p)
+    with torch.no_grad():
+        head.bias.copy_(logits)
 
 
 def _write_model(model: BaseAlgorithm, config: TrainConfig, folder: Path) -> None:

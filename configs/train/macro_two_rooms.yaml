@@ -10,7 +10,7 @@ name: macro_two_rooms
 description: "PPO over macro (goal-cell) actions, 1.2 m cells every 0.6 s, 4 robots sharing one policy, two_rooms, < 1 h on 2 vCPUs"
 algorithm: ppo
 seed: 0
-total_steps: 400_000         # agent-steps = robot decisions (4 per 0.6 s team decision)
+total_steps: 300_000         # agent-steps = robot decisions (4 per 0.6 s team decision)
 env:
   scenario: two_rooms
   overrides:
@@ -33,21 +33,25 @@ policy:
   extractor: combined        # SB3's CombinedExtractor: flattens the (8, 10) goal features + state
   net_arch: [128, 128]
   activation: tanh
+  # start at P(top-ranked candidate) = 0.9: the untrained rule macro_greedy is the initial
+  # most probable action; from SB3's uniform start PPO had not left uniform after 200,000
+  # decisions (entropy 2.0 of ln 8 = 2.08; README, "Training")
+  top_candidate_prior: 0.9
 ppo:
-  learning_rate: 3.0e-4
-  learning_rate_end: 5.0e-5
+  learning_rate: 1.0e-4
+  learning_rate_end: 2.0e-5
   n_steps: 64                # per slot: rollouts of 64 x 64 = 4096 decisions (38 s per copy)
   batch_size: 1024
   n_epochs: 4
   gamma: 0.994               # per 0.6 s decision (0.998 per 0.2 s env step): a ~100 s horizon
   gae_lambda: 0.95
   clip_range: 0.2
-  ent_coef: 0.01
+  ent_coef: 0.001            # small: the entropy bonus alone would pull the prior to uniform
   vf_coef: 0.5
   max_grad_norm: 0.5
 normalize: {obs: false, reward: true}
 eval:
-  every: 100_000
+  every: 75_000
   episodes: 5
   first_seed: 1_000_000
   reference: pf_dwaa

@@ -260,6 +260,69 @@ def test_macro_training_run_evaluates_both_modes_and_acts_as_the_sb3_method(
     assert a["team_return"] == b["team_return"] and a["steps"] == b["steps"]
 
 
+def test_a_learner_beside_teammates_warm_starts_from_a_team_model(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    import torch
+
+    from train.policy import load_model
+    from train.trainer import _fresh, make_vec_env
+
+    raw = _tiny_macro(small_scenario, tmp_path)
+    team = train(load_train_config(raw, {"eval.every": 0}), tmp_path / "team")
+    mixed = {
+        "env.controlled": ["robot_0"],
+        "env.teammates": "random",
+        "init_from": str(tmp_path / "team"),
+        "total_steps": 32,
+        "eval.every": 0,
+    }
+    cfg = load_train_config(raw, mixed)
+    venv = make_vec_env(cfg)
+    start = _fresh(cfg, venv).policy.state_dict()
+    venv.close()
+    for key, value in load_model(team.model_path, "ppo", "cpu").policy.state_dict().items():
+        assert torch.equal(start[key], value), key  # the team's weights, not a fresh init
+    result = train(cfg, tmp_path / "mixed")
+    info = json.loads((tmp_path / "mixed" / "policy.json").read_text())
+    assert info["controlled"] == ["robot_0"] and info["teammates"] == "random"
+    env = acp_env.parallel_env(small_scenario, overrides={"episode.max_time": 5.0})
+    policy = make_sb3_policy(env, model=result.model_path)
+    assert isinstance(policy, MacroPolicy) and policy.scripted == ["robot_1"]
+    assert run_episode(env, policy, seed=1).metrics["n_decisions"] == 5
+    wrong = load_train_config(raw, {**mixed, "policy.net_arch": [8]})
+    with pytest.raises(ValueError, match="init_from: the weights of"):
+        train(wrong, tmp_path / "wrong")
+    missing = load_train_config(raw, {**mixed, "init_from": str(tmp_path / "nothing")})
+    with pytest.raises(FileNotFoundError, match="init_from"):
+        train(missing, tmp_path / "missing")
+
+
+def test_top_candidate_prior_starts_ppo_at_the_greedy_rule(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    from train.config import TrainConfigError
+    from train.trainer import _fresh, make_vec_env
+
+    raw = _tiny_macro(small_scenario, tmp_path)
+    cfg = load_train_config(raw, {"policy.top_candidate_prior": 0.9})
+    venv = make_vec_env(cfg)
+    venv.seed(0)
+    model = _fresh(cfg, venv)
+    obs, _ = model.policy.obs_to_tensor(venv.reset())
+    probs = model.policy.get_distribution(obs).distribution.probs.detach().numpy()
+    venv.close()
+    np.testing.assert_allclose(probs[:, 0], 0.9, atol=0.01)  # whatever the observation
+    np.testing.assert_allclose(probs[:, 1:], 0.1 / 3, atol=0.01)
+    assert np.all(np.argmax(probs, axis=1) == 0)  # the mean action is macro_greedy's
+    with pytest.raises(TrainConfigError, match="ranked macro candidates"):
+        load_train_config(raw, {"policy.top_candidate_prior": 0.9, "env.macro.candidates": None})
+    with pytest.raises(TrainConfigError, match="ranked macro candidates"):
+        load_train_config(raw, {"policy.top_candidate_prior": 0.9, "env.macro": None})
+    with pytest.raises(TrainConfigError, match="top_candidate_prior"):
+        load_train_config(raw, {"policy.top_candidate_prior": 1.0})
+
+
 def test_model_chooser_samples_from_the_policy_distribution(
     small_scenario: ScenarioConfig, tmp_path: Path
 ) -> None:
