@@ -10,7 +10,7 @@ name: macro_mixed_two_rooms
 description: "PPO over macro actions, 1 learned robot beside 3 PF-DWAA (reachable_only), two_rooms, fine-tuned from the team model"
 algorithm: ppo
 seed: 0
-total_steps: 16_384          # agent-steps = decisions of the one learner
+total_steps: 4_096           # agent-steps = decisions of the one learner (~24 episodes)
 init_from: models/macro_two_rooms
 env:
   scenario: two_rooms
@@ -48,14 +48,12 @@ ppo:
 normalize: {obs: false, reward: true}
 eval:
   every: 0
-  at_end: true
-  episodes: 3
-  first_seed: 1_000_000
+  at_end: false              # evaluated by configs/experiments/learned_mixed_team.yaml instead
+  save_best: false
   reference: null
   modes: [mean]
-  best_metric: clearing
 checkpoint:
-  every: 4_096
+  every: 2_048
   keep: 2
 torch_threads: 1
 progress_bar: false

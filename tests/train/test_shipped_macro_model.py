@@ -1,6 +1,6 @@
-"""The macro-action PPO team shipped in ``models/macro_two_rooms`` (README, "A learned team that
-beats PF-DWAA") loads, acts as the ``sb3`` method in two_rooms, and ``learned_vs_dwaa``
-evaluates it under the labels the issue asks for."""
+"""The macro-action PPO models shipped in ``models/`` (README, "A learned team that beats
+PF-DWAA") load, act as the ``sb3`` method in two_rooms, reproduce their evaluated episode, and
+``learned_vs_dwaa`` / ``learned_mixed_team`` evaluate them under the labels the issue asks for."""
 
 from __future__ import annotations
 
@@ -19,14 +19,21 @@ pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED = REPO / "models" / "macro_two_rooms"
+COARSE = REPO / "models" / "macro_two_rooms_coarse"
+MIXED = REPO / "models" / "macro_mixed_two_rooms"
 
 
-def test_the_shipped_macro_model_is_small_and_described() -> None:
-    assert (SHIPPED / "model.zip").stat().st_size < 5 * 2**20
-    info = json.loads((SHIPPED / "policy.json").read_text())
+@pytest.mark.parametrize(
+    ("folder", "period_s", "cell"), [(SHIPPED, 0.6, 1.2), (COARSE, 2.0, 2.0), (MIXED, 0.6, 1.2)]
+)
+def test_the_shipped_macro_models_are_small_and_described(
+    folder: Path, period_s: float, cell: float
+) -> None:
+    assert (folder / "model.zip").stat().st_size < 5 * 2**20
+    info = json.loads((folder / "policy.json").read_text())
     assert info["algorithm"] == "ppo" and info["scenario"] == "two_rooms"
-    assert info["train_config"] == "macro_two_rooms" and info["normalizer"] is None
-    assert info["macro"]["period_s"] == 2.0 and info["macro"]["candidates"] == 8
+    assert info["normalizer"] is None and info["macro"]["candidates"] == 8
+    assert info["macro"]["period_s"] == period_s and info["macro"]["cell"] == cell
 
 
 def test_the_shipped_macro_model_acts_in_two_rooms() -> None:
@@ -34,16 +41,52 @@ def test_the_shipped_macro_model_acts_in_two_rooms() -> None:
     policy = make_policy("sb3", env, model=str(SHIPPED))
     assert isinstance(policy, MacroPolicy)
     first = run_episode(env, policy, seed=7).metrics
-    assert first["steps"] == 50 and first["n_decisions"] == 5
+    assert first["steps"] == 50 and first["n_decisions"] == 17  # every 3 env steps from step 0
     assert run_episode(env, policy, seed=7).metrics["team_return"] == first["team_return"]
+
+
+def test_the_mixed_team_model_drives_robot_0_beside_pf_dwaa() -> None:
+    info = json.loads((MIXED / "policy.json").read_text())
+    assert info["controlled"] == ["robot_0"] and info["teammates"] == "pf_dwaa"
+    assert info["teammate_options"] == {"reachable_only": True}
+    env = acp_env.parallel_env("two_rooms", overrides={"episode.max_time": 3.0})
+    policy = make_policy("sb3", env, model=str(MIXED))
+    assert isinstance(policy, MacroPolicy) and policy.scripted == ["robot_1", "robot_2", "robot_3"]
+    assert run_episode(env, policy, seed=1).metrics["n_decisions"] == 5
+
+
+def test_the_shipped_team_reproduces_its_evaluated_episode() -> None:
+    """Seed 2,000,000 of learned_vs_dwaa (runs/learned_vs_dwaa/episodes.csv, README table)."""
+    env = acp_env.parallel_env("two_rooms")
+    metrics = run_episode(env, make_policy("sb3", env, model=str(SHIPPED)), seed=2_000_000).metrics
+    assert metrics["completion_time_s"] == pytest.approx(EXPECTED_COMPLETION_S, abs=1e-6)
+    assert metrics["collisions_robot_robot"] == EXPECTED_CONTACTS
 
 
 def test_learned_vs_dwaa_evaluates_the_shipped_model_beside_pf_dwaa() -> None:
     config = load_experiment("learned_vs_dwaa").config
     labels = {m.key for m in config.methods}
-    assert {"learned", "pf_dwaa", "pf_dwaa_reachable", "lawnmower"} <= labels
-    models = {m.key: m.options.get("model") for m in config.methods if m.name == "sb3"}
-    assert models and all((REPO / str(p)).resolve() == SHIPPED for p in models.values())
+    assert {"learned", "pf_dwaa", "pf_dwaa_reachable", "lawnmower", "macro_greedy"} <= labels
+    models = {
+        m.key: (REPO / str(m.options["model"])).resolve() for m in config.methods if m.name == "sb3"
+    }
+    assert models == {"learned": SHIPPED, "learned_sampled": SHIPPED}
     reachable = next(m for m in config.methods if m.key == "pf_dwaa_reachable")
     assert reachable.options.get("reachable_only") is True
+    defaults = next(m for m in config.methods if m.key == "pf_dwaa")
+    assert "profile" not in defaults.options and "profile" not in reachable.options  # defaults
+    greedy = next(m for m in config.methods if m.key == "macro_greedy")
+    shipped = json.loads((SHIPPED / "policy.json").read_text())["macro"]
+    for key in ("period_s", "cell", "distance_scale"):
+        assert greedy.options[key] == shipped[key]  # the untrained rule on the same actions
     assert len(config.seeds) >= 20 and min(config.seeds) >= 2_000_000  # held out
+
+
+def test_learned_mixed_team_evaluates_one_learner_beside_pf_dwaa() -> None:
+    config = load_experiment("learned_mixed_team").config
+    seeds = load_experiment("learned_vs_dwaa").config.seeds
+    assert len(config.seeds) >= 10 and set(config.seeds) <= set(seeds)  # the same seeds
+    for m in config.methods:
+        if m.name == "sb3" and m.options["model"] != "models/macro_mixed_two_rooms":
+            assert m.options["controlled"] == ["robot_0"]
+            assert m.options["teammate_options"] == {"reachable_only": True}

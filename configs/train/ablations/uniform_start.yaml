@@ -1,0 +1,67 @@
+# Initialisation ablation (issue 14): configs/train/macro_two_rooms.yaml as first run, from SB3's
+# near-uniform start over the 8 candidates (no policy.top_candidate_prior), learning rate
+# 3e-4 -> 5e-5 and entropy coefficient 0.01. Stopped (Ctrl-C) after its 200,704-decision
+# evaluation: the policy had not left uniform (entropy 2.0 of ln 8 = 2.08), mean action
+# 198 s on the 5 evaluation seeds where the prior's run took 144 s at 77,824 decisions.
+# README.md, "A learned team that beats PF-DWAA", has the table.
+# Macro-action PPO on the paper's two_rooms (V-A, the authors' geometry), issue 14: every 0.6 s
+# each of the four robots picks one of its 8 best-scored goal cells (1.2 m cells of the large
+# room, ranked by its DWAA share of the belief over 1 + route length / 3 m; train/macro.py) and
+# the grid router drives it there. One shared policy (an MLP over the 8 x 10 goal features and
+# the robot's state), every robot gets the team reward. ~240 decisions per robot and episode
+# instead of ~750 velocity commands. The action design was chosen with the untrained rule
+# macro_greedy on 5 tuning seeds (3,000,000-3,000,004; README, "Action design"): 2 m cells every
+# 2 s (configs/train/ablations/coarse.yaml, the previous design) 192 s, 1.2 m every 0.6 s 143 s.
+name: macro_two_rooms_uniform_start
+description: "PPO over macro (goal-cell) actions, 1.2 m cells every 0.6 s, 4 robots sharing one policy, two_rooms, < 1 h on 2 vCPUs"
+algorithm: ppo
+seed: 0
+total_steps: 400_000         # agent-steps = robot decisions (4 per 0.6 s team decision)
+env:
+  scenario: two_rooms
+  overrides:
+    # Reward shaping for learning (the evaluation metrics do not depend on it), per env step:
+    # + 100 x the decrease of the accessible belief mass (the paper's objective: ~99 per cleared
+    #   episode), - 0.2 per second (time: ~30 over a 150 s episode, so faster clearing pays even
+    #   before discounting), - 1 per contact event (robot-robot and robot-wall).
+    reward.accessible_mass: 100.0
+    reward.time: 0.2
+    reward.collision: 1.0
+  copies: 16                 # 16 copies x 4 robots = 64 slots
+  workers: 2                 # two env processes
+  macro:
+    period_s: 0.6            # 3 env steps per decision
+    cell: 1.2                # 1.2 m goal cells: 6 x 33 = 198 cells over the large room
+    candidates: 8            # the robot's 8 best-scored cells, best first
+    allocation: true
+    distance_scale: 3.0      # [m]: a cell 3 m further scores half
+policy:
+  extractor: combined        # SB3's CombinedExtractor: flattens the (8, 10) goal features + state
+  net_arch: [128, 128]
+  activation: tanh
+ppo:
+  learning_rate: 3.0e-4
+  learning_rate_end: 5.0e-5
+  n_steps: 64                # per slot: rollouts of 64 x 64 = 4096 decisions (38 s per copy)
+  batch_size: 1024
+  n_epochs: 4
+  gamma: 0.994               # per 0.6 s decision (0.998 per 0.2 s env step): a ~100 s horizon
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.01
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+normalize: {obs: false, reward: true}
+eval:
+  every: 100_000
+  episodes: 5
+  first_seed: 1_000_000
+  reference: pf_dwaa
+  reference_options: {reachable_only: true}
+  modes: [mean, sampled]
+  best_metric: clearing
+checkpoint:
+  every: 25_000
+  keep: 3
+torch_threads: 1
+progress_bar: false
