@@ -9,7 +9,7 @@
 # Run from the repository root:
 #   acp eval configs/experiments/learned_mixed_team.yaml --out runs/learned_mixed_team --workers 1
 name: learned_mixed_team
-description: "two_rooms: 1 learned robot + 3 PF-DWAA (reachable_only), 20 held-out seeds"
+description: "two_rooms: 1 learned robot + 3 PF-DWAA (reachable_only), 10 held-out seeds"
 scenarios:
   - {name: two_rooms}
 methods:

@@ -21,6 +21,9 @@ REPO = Path(__file__).resolve().parents[2]
 SHIPPED = REPO / "models" / "macro_two_rooms"
 COARSE = REPO / "models" / "macro_two_rooms_coarse"
 MIXED = REPO / "models" / "macro_mixed_two_rooms"
+# seed 2,000,000 of learned_vs_dwaa, method learned (runs/learned_vs_dwaa/episodes.csv)
+EXPECTED_COMPLETION_S = 135.0
+EXPECTED_CONTACTS = 3
 
 
 @pytest.mark.parametrize(
