@@ -185,7 +185,9 @@ def set_top_candidate_prior(model: BaseAlgorithm, p: float) -> None:
     import torch
 
     head = model.policy.action_net
-    k = int(head.out_features)
+    if not isinstance(head, nn.Linear):
+        raise ValueError("top_candidate_prior needs a policy with a linear action head (PPO's)")
+    k = head.out_features
     if k < 2:
         raise ValueError(f"top_candidate_prior needs at least 2 actions, the policy has {k}")
     logits = torch.full((k,), math.log((1.0 - p) / (k - 1)))
