@@ -35,7 +35,8 @@ def test_shipped_configs_validate(name: str) -> None:
         pytest.skip(f"policies {sorted(missing)} are not registered")
     cfg = load_train_config(name)
     assert isinstance(cfg, TrainConfig) and cfg.name == name
-    assert cfg.n_slots == cfg.env.copies * cfg.env.scenario_config.robots.count
+    learners = cfg.env.scenario_config.robots.count - len(cfg.env.scripted)
+    assert learners >= 1 and cfg.n_slots == cfg.env.copies * learners
 
 
 def test_shipped_configs_exist() -> None:
