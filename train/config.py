@@ -121,8 +121,6 @@ class EnvConfig(_Frozen):
                 f"macro.period_s must be a multiple of the scenario's episode.dt = {dt} s, "
                 f"got {macro.period_s}"
             )
-        if self.controlled is not None:
-            raise ValueError("macro: learning beside scripted robots (controlled) is not supported")
         if self.allocation_channel:
             raise ValueError(
                 "macro: allocation_channel is a raster channel; the macro observation has the "
@@ -164,6 +162,9 @@ class PolicyConfig(_Frozen):
     net_arch: list[int] = Field(default_factory=lambda: [64, 64])  # pi and vf (or qf) layers
     activation: Literal["tanh", "relu"] = "tanh"
     log_std_init: float = Field(default=0.0, ge=-10.0, le=2.0)  # PPO's initial action log-std
+    # macro actions with ranked candidates (PPO): the initial probability of candidate 0, the
+    # top-ranked goal (the other K - 1 share the rest equally); None: SB3's near-uniform start
+    top_candidate_prior: float | None = Field(default=None, gt=0.0, lt=1.0)
 
     @model_validator(mode="after")
     def _check(self) -> PolicyConfig:
@@ -290,6 +291,9 @@ class TrainConfig(_Frozen):
     eval: EvalConfig = Field(default_factory=EvalConfig)
     checkpoint: CheckpointConfig = Field(default_factory=CheckpointConfig)
     device: Literal["cpu", "cuda", "auto"] = "cpu"
+    # warm start: the network weights of a trained model (its folder or model.zip; the same
+    # algorithm, spaces and net_arch), e.g. a team policy fine-tuned beside scripted teammates
+    init_from: str | None = Field(default=None, min_length=1)
     torch_threads: int = Field(default=1, ge=1, le=256)  # intra-op threads while training
     progress_bar: bool = True
 
@@ -305,6 +309,13 @@ class TrainConfig(_Frozen):
             raise ValueError(
                 f"eval.first_seed: the held-out seeds [{first}, {last}) overlap the "
                 f"training seeds [{self.seed}, {self.seed + self.env.copies})"
+            )
+        if self.policy.top_candidate_prior is not None and (
+            self.algorithm != "ppo" or self.env.macro is None or self.env.macro.candidates is None
+        ):
+            raise ValueError(
+                "policy.top_candidate_prior needs PPO over ranked macro candidates "
+                "(env.macro.candidates: an integer)"
             )
         if self.algorithm == "ppo" and self.hyperparameters.n_steps * self.n_slots < 2:
             raise ValueError("ppo.n_steps x slots must be > 1 (SB3 needs 2 samples per rollout)")

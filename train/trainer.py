@@ -169,7 +169,31 @@ def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
         verbose=0,
         **hyperparameters,
     )
+    if config.policy.top_candidate_prior is not None:
+        set_top_candidate_prior(model, config.policy.top_candidate_prior)
     return model
+
+
+def set_top_candidate_prior(model: BaseAlgorithm, p: float) -> None:
+    """Start a ``Discrete(K)`` PPO policy at P(action 0) = ``p``, (1 - p) / (K - 1) for the rest.
+
+    The action head's bias becomes those log-probabilities; SB3 initialises its weights with an
+    orthogonal gain of 0.01, so the initial logits are the bias up to ~1e-2 whatever the input.
+    With ranked macro candidates action 0 is the top-ranked goal: the policy starts as the
+    untrained rule ``macro_greedy`` (its most probable action) and learns when to deviate.
+    """
+    import torch
+
+    head = model.policy.action_net
+    if not isinstance(head, nn.Linear):
+        raise ValueError("top_candidate_prior needs a policy with a linear action head (PPO's)")
+    k = head.out_features
+    if k < 2:
+        raise ValueError(f"top_candidate_prior needs at least 2 actions, the policy has {k}")
+    logits = torch.full((k,), math.log((1.0 - p) / (k - 1)))
+    logits[0] = math.log(p)
+    with torch.no_grad():
+        head.bias.copy_(logits)
 
 
 def _write_model(model: BaseAlgorithm, config: TrainConfig, folder: Path) -> None:
@@ -371,8 +395,28 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False) -> Tra
 
 
 def _fresh(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
-    """A new model on the normalised ``venv``."""
-    return build_model(config, _normalize(config, venv))
+    """A new model on the normalised ``venv``, with the weights of ``init_from`` if given."""
+    model = build_model(config, _normalize(config, venv))
+    if config.init_from is not None:
+        _warm_start(model, Path(config.init_from))
+    return model
+
+
+def _warm_start(model: BaseAlgorithm, source: Path) -> None:
+    """Load the policy (and optimiser) weights of the model at ``source`` into ``model``."""
+    path = source / MODEL_FILE if source.is_dir() else source
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"init_from: {source} is neither a model folder holding {MODEL_FILE} nor a model file"
+        )
+    try:
+        model.set_parameters(str(path), exact_match=True, device=model.device)
+    except (ValueError, RuntimeError, KeyError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(
+            f"init_from: the weights of {path} do not fit this config's network (the same "
+            f"algorithm, observation and action spaces and policy.net_arch are needed): {first}"
+        ) from None
 
 
 def _load_checkpoint(config: TrainConfig, venv: VecEnv, checkpoint: Path) -> BaseAlgorithm:

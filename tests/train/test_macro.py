@@ -24,6 +24,7 @@ from train.macro_sb3 import ModelChooser
 from train.policy import make_sb3_policy
 from train.trainer import train
 from train.vec_env import SharedPolicyVecEnv, TeamSpec
+from train.wrappers import MixedTeamEnv
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
@@ -259,6 +260,69 @@ def test_macro_training_run_evaluates_both_modes_and_acts_as_the_sb3_method(
     assert a["team_return"] == b["team_return"] and a["steps"] == b["steps"]
 
 
+def test_a_learner_beside_teammates_warm_starts_from_a_team_model(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    import torch
+
+    from train.policy import load_model
+    from train.trainer import _fresh, make_vec_env
+
+    raw = _tiny_macro(small_scenario, tmp_path)
+    team = train(load_train_config(raw, {"eval.every": 0}), tmp_path / "team")
+    mixed = {
+        "env.controlled": ["robot_0"],
+        "env.teammates": "random",
+        "init_from": str(tmp_path / "team"),
+        "total_steps": 32,
+        "eval.every": 0,
+    }
+    cfg = load_train_config(raw, mixed)
+    venv = make_vec_env(cfg)
+    start = _fresh(cfg, venv).policy.state_dict()
+    venv.close()
+    for key, value in load_model(team.model_path, "ppo", "cpu").policy.state_dict().items():
+        assert torch.equal(start[key], value), key  # the team's weights, not a fresh init
+    result = train(cfg, tmp_path / "mixed")
+    info = json.loads((tmp_path / "mixed" / "policy.json").read_text())
+    assert info["controlled"] == ["robot_0"] and info["teammates"] == "random"
+    env = acp_env.parallel_env(small_scenario, overrides={"episode.max_time": 5.0})
+    policy = make_sb3_policy(env, model=result.model_path)
+    assert isinstance(policy, MacroPolicy) and policy.scripted == ["robot_1"]
+    assert run_episode(env, policy, seed=1).metrics["n_decisions"] == 5
+    wrong = load_train_config(raw, {**mixed, "policy.net_arch": [8]})
+    with pytest.raises(ValueError, match="init_from: the weights of"):
+        train(wrong, tmp_path / "wrong")
+    missing = load_train_config(raw, {**mixed, "init_from": str(tmp_path / "nothing")})
+    with pytest.raises(FileNotFoundError, match="init_from"):
+        train(missing, tmp_path / "missing")
+
+
+def test_top_candidate_prior_starts_ppo_at_the_greedy_rule(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    from train.config import TrainConfigError
+    from train.trainer import _fresh, make_vec_env
+
+    raw = _tiny_macro(small_scenario, tmp_path)
+    cfg = load_train_config(raw, {"policy.top_candidate_prior": 0.9})
+    venv = make_vec_env(cfg)
+    venv.seed(0)
+    model = _fresh(cfg, venv)
+    obs, _ = model.policy.obs_to_tensor(venv.reset())
+    probs = model.policy.get_distribution(obs).distribution.probs.detach().numpy()
+    venv.close()
+    np.testing.assert_allclose(probs[:, 0], 0.9, atol=0.01)  # whatever the observation
+    np.testing.assert_allclose(probs[:, 1:], 0.1 / 3, atol=0.01)
+    assert np.all(np.argmax(probs, axis=1) == 0)  # the mean action is macro_greedy's
+    with pytest.raises(TrainConfigError, match="ranked macro candidates"):
+        load_train_config(raw, {"policy.top_candidate_prior": 0.9, "env.macro.candidates": None})
+    with pytest.raises(TrainConfigError, match="ranked macro candidates"):
+        load_train_config(raw, {"policy.top_candidate_prior": 0.9, "env.macro": None})
+    with pytest.raises(TrainConfigError, match="top_candidate_prior"):
+        load_train_config(raw, {"policy.top_candidate_prior": 1.0})
+
+
 def test_model_chooser_samples_from_the_policy_distribution(
     small_scenario: ScenarioConfig, tmp_path: Path
 ) -> None:
@@ -287,8 +351,10 @@ def test_macro_config_errors_name_the_field(small_scenario: ScenarioConfig, tmp_
     raw = _tiny_macro(small_scenario, tmp_path)
     with pytest.raises(TrainConfigError, match=r"macro\.period_s must be a multiple"):
         load_train_config(raw, {"env.macro.period_s": 0.3})
-    with pytest.raises(TrainConfigError, match="scripted robots"):
-        load_train_config(raw, {"env.controlled": ["robot_0"]})
+    with pytest.raises(TrainConfigError, match="allocation_channel"):
+        load_train_config(raw, {"env.allocation_channel": True})
+    mixed = load_train_config(raw, {"env.controlled": ["robot_0"], "env.teammates": "random"})
+    assert mixed.env.scripted == ("robot_1",) and mixed.n_slots == 2  # 2 copies x 1 learner
     with pytest.raises(TrainConfigError, match="best_mode"):
         load_train_config(raw, {"eval.modes": ["sampled"]})
 
@@ -322,8 +388,12 @@ def test_mixed_team_macro_robot_beside_scripted_teammates() -> None:
     )
     obs, infos = env.reset(seed=4)
     rule.reset(seed=4)
-    actions = rule.act(obs, infos)
-    assert set(actions) == set(env.agents)
+    for _ in range(rule.controller.steps_per_decision):  # one period: the teammates plan
+        actions = rule.act(obs, infos)
+        assert set(actions) == set(env.agents)
+        obs, _, _, _, infos = env.step(actions)
+    assert np.all(rule.controller.goal_cells[1:] == -1)  # not yet seen by a decision
+    rule.act(obs, infos)  # the second decision sees the goals of the teammates' last plans
     # the scripted robots' goals (their paths' ends) are in the learner's observation
     assert np.all(rule.controller.goal_cells[1:] >= 0)
     first = run_episode(env, rule, seed=9).metrics
@@ -333,13 +403,66 @@ def test_mixed_team_macro_robot_beside_scripted_teammates() -> None:
         MacroPolicy(env, _greedy_rule, controlled=["robot_9"])
 
 
+def test_macro_env_over_a_mixed_team_steps_the_scripted_robots_inside_the_period() -> None:
+    scripted = ["robot_1", "robot_2", "robot_3"]
+    options = {"reachable_only": True}
+    parallel_api_test(
+        MacroActionEnv(MixedTeamEnv(_env(), scripted, "pf_dwaa", options), period_s=1.0),
+        num_cycles=5,
+    )
+    env = MacroActionEnv(MixedTeamEnv(_env(), scripted, "pf_dwaa", options), period_s=1.0)
+    obs, _ = env.reset(seed=3)
+    assert list(obs) == env.possible_agents == ["robot_0"]
+    assert np.all(env.controller.goal_cells == -1)
+    start = env.unwrapped.robot_positions.copy()
+    obs, rewards, _, _, infos = env.step({"robot_0": 0})
+    assert set(obs) == set(rewards) == {"robot_0"} and infos["robot_0"]["macro_env_steps"] == 5
+    moved = np.linalg.norm(env.unwrapped.robot_positions - start, axis=1)
+    assert np.all(moved > 0)  # the learner and its three PF-DWAA teammates moved
+    # feature 4 of the learner's goals: the teammates' current goals (their paths' ends)
+    assert np.all(env.controller.goal_cells[1:] >= 0)
+    goals = env.controller.goal_cells[1:]
+    counts = np.bincount(goals, minlength=env.controller.grid.n_goals) / 3
+    assert np.allclose(obs["robot_0"]["goals"][:, 4], counts[env.controller.candidates[0]])
+    with pytest.raises(ValueError, match="every live robot"):
+        env.step({"robot_0": 0, "robot_1": 0})
+
+
+def test_macro_policy_beside_teammates_replays_the_mixed_wrapper_episode() -> None:
+    """A learner among scripted teammates: MacroPolicy in the plain env sees and does what
+    MacroActionEnv(MixedTeamEnv(...)) does, step for step (lawnmower teammates: no RNG)."""
+    overrides = {"episode.max_time": 30.0}
+    mixed = MixedTeamEnv(_env(**overrides), ["robot_1", "robot_3"], "lawnmower")
+    wrapped = MacroActionEnv(mixed, period_s=1.0, candidates=8)
+    obs, _ = wrapped.reset(seed=5)
+    while wrapped.agents:
+        live = list(wrapped.agents)
+        batch = {k: np.stack([obs[a][k] for a in live]) for k in ("goals", "state")}
+        chosen = _greedy_rule(batch)
+        obs, _, _, _, _ = wrapped.step({a: int(chosen[j]) for j, a in enumerate(live)})
+    plain = _env(**overrides)
+    policy = MacroPolicy(
+        plain,
+        _greedy_rule,
+        controlled=["robot_0", "robot_2"],
+        teammates="lawnmower",
+        period_s=1.0,
+        candidates=8,
+    )
+    result = run_episode(plain, policy, 5)
+    expected = wrapped.unwrapped.last_episode_metrics
+    for key in ("steps", "final_accessible_mass", "collisions_robot_robot", "completion_time_s"):
+        assert result.metrics[key] == expected[key]
+    assert result.metrics["n_decisions"] == 30
+
+
 @pytest.mark.parametrize(
     ("name", "term"), [("no_time", "reward.time"), ("no_contact", "reward.collision")]
 )
 def test_reward_ablations_remove_one_term_on_the_main_runs_schedule(name: str, term: str) -> None:
     from acp_env.config import config_dir
 
-    main = load_train_config(config_dir() / "train" / "macro_two_rooms.yaml")
+    main = load_train_config(config_dir() / "train" / "ablations" / "coarse.yaml")
     ablation = load_train_config(config_dir() / "train" / "ablations" / f"{name}.yaml")
     changed = {
         k for k in main.env.overrides if main.env.overrides[k] != ablation.env.overrides.get(k)
@@ -372,7 +495,7 @@ def test_eval_modes_and_the_former_deterministic_flag(
 def test_action_space_ablation_only_unranks_the_candidates() -> None:
     from acp_env.config import config_dir
 
-    main = load_train_config(config_dir() / "train" / "macro_two_rooms.yaml")
+    main = load_train_config(config_dir() / "train" / "ablations" / "coarse.yaml")
     grid = load_train_config(config_dir() / "train" / "ablations" / "grid.yaml")
     assert grid.env.macro is not None and main.env.macro is not None
     assert grid.env.macro.candidates is None and main.env.macro.candidates == 8
