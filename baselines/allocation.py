@@ -19,6 +19,10 @@ Variants of :func:`allocate`:
   :func:`allocation_overlap`, which measures how far from one it is).
 - ``"consistent"``: the project's improvement, a weighted-quantile cut along the
   ``p_ini -> p_end`` axis that is a partition for every input (see :func:`consistent_owners`).
+- ``"authors"``: Algorithm 1 as the authors coded it (``divide_points`` and ``divide_1to1`` of
+  ``motion_planner_coop.py``, commit 610bc33 of jmisrbackup/monarch_active_perception), whose
+  divide differs from the printed Algorithm 2: a subset may exceed its desired weight by 0.1 of
+  the belief's mass before anything is evicted (see :func:`divide_authors`).
 
 The fixed-area allocation of the paper's section V-B is :func:`fixed_area_bounds` (cut the
 accessible region once into m equal-area slabs across the axis) and :func:`fixed_area_owners`.
@@ -41,12 +45,20 @@ __all__ = [
     "allocation_overlap",
     "consistent_owners",
     "divide",
+    "divide_authors",
     "fixed_area_bounds",
     "fixed_area_owners",
 ]
 
-Variant = Literal["paper", "consistent"]
-_VARIANTS: tuple[str, ...] = ("paper", "consistent")
+Variant = Literal["paper", "consistent", "authors"]
+_VARIANTS: tuple[str, ...] = ("paper", "consistent", "authors")
+_PRINTED_ORDER: tuple[str, ...] = ("paper", "authors")  # each robot runs divide() on its own
+
+AUTHORS_SLACK = 0.1
+"""``divide_1to1`` evicts only while a subset's weight exceeds its desired weight by more than
+0.1, in the unit of the belief's weights, which sum to 1 in the authors' particle messages."""
+AUTHORS_TIE_M = 0.01
+"""``divide_1to1`` puts a particle with it nearer p2 by less than 1 cm on the p1 side [m]."""
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -288,6 +300,151 @@ def _allocate_paper(
 
 
 # --------------------------------------------------------------------------------------------
+# The authors' code: divide_1to1 and divide_points of motion_planner_coop.py (variant "authors").
+
+
+def divide_authors(
+    positions: npt.ArrayLike,
+    weights: npt.ArrayLike,
+    w1: float,
+    w2: float,
+    p1: npt.ArrayLike,
+    p2: npt.ArrayLike,
+    slack: float,
+) -> BoolArray:
+    """Split a particle set into two weighted subsets as the authors' ``divide_1to1`` does.
+
+    Particles are taken in array order; particle j belongs to side 1 when
+    d1_j − d2_j < 1 cm (Euclidean distances to p1 and p2), else to side 2. Say it belongs to side
+    k (the other is l). Then:
+
+    1. if B_k's weight is still below w^k, it joins B_k;
+    2. else, if w^k > 0 and it is nearer p_k than B_k's farthest member (or B_k is empty), it
+       joins B_k and, while B_k's weight exceeds w^k by more than ``slack``, B_k's farthest
+       member from p_k (the earliest to have joined among equals) moves to B_l;
+    3. else it joins B_l, whatever B_l's weight.
+
+    Unlike the printed Algorithm 2 (:func:`divide`), a subset keeps up to ``slack`` more than its
+    desired weight, several members may move at once, and a move never checks the receiving
+    side. The authors' weights sum to 1 and their slack is 0.1 (:data:`AUTHORS_SLACK`), so at
+    m = 4 a robot's quarter (0.25) may be 0.35.
+
+    Args:
+        positions: (N, 2) float64 [m]; weights: (N,) float64 >= 0.
+        w1, w2: desired weights of B1 and B2; p1, p2: (2,) float64 [m].
+        slack: the excess over the desired weight tolerated before an eviction (weight units).
+
+    Returns:
+        (N,) bool mask of B1 (B2 is its complement).
+    """
+    points = _as_points("positions", positions)
+    masses = _as_weights(weights, points.shape[0])
+    tolerated = float(slack)
+    if not np.isfinite(tolerated) or tolerated < 0.0:
+        raise ValueError(f"slack must be a finite weight >= 0, got {slack!r}")
+    return _divide_authors(
+        points,
+        masses,
+        (_check_desired("w1", w1), _check_desired("w2", w2)),
+        (_as_point("p1", p1), _as_point("p2", p2)),
+        tolerated,
+    )
+
+
+def _divide_authors(
+    points: FloatArray,
+    masses: FloatArray,
+    desired: tuple[float, float],
+    refs: tuple[FloatArray, FloatArray],
+    slack: float,
+) -> BoolArray:
+    """:func:`divide_authors` on validated inputs. One max-heap per side over (distance to the
+    side's reference, order of joining) with lazy deletion: O(N log N)."""
+    n = points.shape[0]
+    dist = [np.hypot(*(points - ref).T).tolist() for ref in refs]
+    first: list[bool] = ((np.asarray(dist[0]) - np.asarray(dist[1])) < AUTHORS_TIE_M).tolist()
+    mass: list[float] = masses.tolist()
+    side = [-1] * n  # the side each particle is in now
+    joined = [0] * n  # the join counter when it entered that side (stale heap entries differ)
+    heaps: tuple[list[tuple[float, int, int]], list[tuple[float, int, int]]] = ([], [])
+    total = [0.0, 0.0]
+    counter = 0
+
+    def join(j: int, k: int) -> None:
+        nonlocal counter
+        side[j], joined[j] = k, counter
+        heapq.heappush(heaps[k], (-dist[k][j], counter, j))
+        total[k] += mass[j]
+        counter += 1
+
+    def farthest(k: int) -> int | None:
+        """The member of side k farthest from its reference (dropping stale entries)."""
+        heap = heaps[k]
+        while heap:
+            _, when, j = heap[0]
+            if side[j] == k and joined[j] == when:
+                return j
+            heapq.heappop(heap)
+        return None
+
+    for j in range(n):
+        k = 0 if first[j] else 1
+        far = farthest(k)
+        if total[k] < desired[k]:
+            join(j, k)
+        elif desired[k] > 0.0 and (far is None or dist[k][j] < dist[k][far]):
+            join(j, k)
+            while total[k] - desired[k] > slack:
+                q = farthest(k)
+                if q is None:
+                    break
+                heapq.heappop(heaps[k])
+                total[k] -= mass[q]
+                join(q, 1 - k)
+        else:
+            join(j, 1 - k)
+    return np.array([s == 0 for s in side], dtype=np.bool_)
+
+
+def _allocate_authors(
+    points: FloatArray,
+    masses: FloatArray,
+    n_robots: int,
+    robot_index: int,
+    p_ini: FloatArray,
+    p_end: FloatArray,
+) -> IntArray:
+    """The authors' ``divide_points`` (left_agents = i, own_agents = 1, right_agents = m-i-1),
+    their slack scaled by the belief's total weight (theirs sums to 1)."""
+    n = points.shape[0]
+    if n_robots == 1:
+        return np.arange(n, dtype=np.int64)
+    m_left = robot_index
+    m_right = n_robots - robot_index - 1
+    total = float(np.sum(masses))
+    slack = AUTHORS_SLACK * total
+    refs = (p_ini, p_end)
+    if m_left > 0 and m_right > 0:
+        left = _divide_authors(
+            points,
+            masses,
+            (total * (m_left + 1) / n_robots, total * m_right / n_robots),
+            refs,
+            slack,
+        )
+        aux = np.flatnonzero(left)
+        aux_total = float(np.sum(masses[aux]))
+        share = (aux_total * m_left / (m_left + 1), aux_total / (m_left + 1))
+        own = ~_divide_authors(points[aux], masses[aux], share, refs, slack)
+        return aux[own].astype(np.int64, copy=False)
+    if m_left > 0:  # the rightmost robot: the right side of one split
+        share = (total * m_left / (m_left + 1), total / (m_left + 1))
+        return np.flatnonzero(~_divide_authors(points, masses, share, refs, slack)).astype(np.int64)
+    share = (total / (m_right + 1), total * m_right / (m_right + 1))  # the leftmost robot
+    return np.flatnonzero(_divide_authors(points, masses, share, refs, slack)).astype(np.int64)
+
+
+# --------------------------------------------------------------------------------------------
 # The consistent variant: one total order, m weighted-quantile blocks.
 
 
@@ -407,10 +564,14 @@ def allocate(
 
     ``variant="consistent"``: the robot's block of :func:`consistent_owners`, a partition.
 
+    ``variant="authors"``: the same two splits with the authors' divide
+    (:func:`divide_authors`, slack 0.1 · W); the leftmost and rightmost robots split once, as in
+    their ``divide_points``.
+
     Args:
         positions: (N, 2) float64 [m]; weights: (N,) float64 >= 0 (need not sum to 1);
         n_robots: m >= 1; robot_index: 0 <= i < m; p_ini, p_end: (2,) float64 [m], distinct;
-        variant: ``"paper"`` or ``"consistent"``.
+        variant: ``"paper"``, ``"consistent"`` or ``"authors"``.
 
     Returns:
         Sorted (K,) int64 indices of the particles robot ``robot_index`` owns.
@@ -426,6 +587,8 @@ def allocate(
     _check_variant(variant)
     if variant == "paper":
         return _allocate_paper(points, masses, m, i, start, end)
+    if variant == "authors":
+        return _allocate_authors(points, masses, m, i, start, end)
     owners = _consistent_owners(points, masses, m, start, end)
     return np.flatnonzero(owners == i).astype(np.int64, copy=False)
 
@@ -446,9 +609,10 @@ def _claims(
     _check_variant(variant)
     n = points.shape[0]
     claims = np.zeros((m, n), dtype=np.bool_)
-    if variant == "paper":
+    if variant in _PRINTED_ORDER:
+        one_robot = _allocate_paper if variant == "paper" else _allocate_authors
         for k in range(m):
-            claims[k, _allocate_paper(points, masses, m, k, start, end)] = True
+            claims[k, one_robot(points, masses, m, k, start, end)] = True
     else:
         owners = _consistent_owners(points, masses, m, start, end)
         claims[owners, np.arange(n)] = True
@@ -469,7 +633,7 @@ def allocate_all(
 
     Returns:
         (N,) int64 owners: ``owners[j]`` is the robot owning particle j, the lowest such robot
-        index if several claim it (possible with ``"paper"``), or -1 if none does.
+        index if several claim it (possible with ``"paper"`` and ``"authors"``), or -1 if none does.
     """
     claims = _claims(positions, weights, n_robots, p_ini, p_end, variant)
     owners: IntArray = np.argmax(claims, axis=0).astype(np.int64)

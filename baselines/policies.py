@@ -250,7 +250,8 @@ class ScriptedPolicy:
 class EntropyPlannerPolicy(ScriptedPolicy):
     """The paper's planners: (allocated) particles → entropy fixed-depth RRT* → follow.
 
-    ``allocation``: ``"dwaa"`` (paper III-C; ``variant`` ``"paper"`` or ``"consistent"``),
+    ``allocation``: ``"dwaa"`` (paper III-C; ``variant`` ``"paper"``, ``"consistent"`` or
+    ``"authors"``, :func:`baselines.allocation.allocate`),
     ``"none"`` or ``"fixed_area"``. ``belief``: ``"shared"`` (the env's PF, fed by every robot)
     or ``"own"`` (each robot its own PF fed only by its own readings). ``profile``: the planner
     profile (:data:`PLANNER_PROFILES`), which sets the tree's parameters and rules and the
@@ -273,7 +274,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         *,
         allocation: Literal["dwaa", "none", "fixed_area"] = "dwaa",
         belief: Literal["shared", "own"] = "shared",
-        variant: Literal["paper", "consistent"] = "paper",
+        variant: Literal["paper", "consistent", "authors"] = "paper",
         profile: str = DEFAULT_PROFILE,
         horizon: int = 20,
         step: float | None = None,
@@ -291,8 +292,8 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             )
         if belief not in ("shared", "own"):
             raise ValueError(f"belief must be 'shared' or 'own', got {belief!r}")
-        if variant not in ("paper", "consistent"):
-            raise ValueError(f"variant must be 'paper' or 'consistent', got {variant!r}")
+        if variant not in ("paper", "consistent", "authors"):
+            raise ValueError(f"variant must be 'paper', 'consistent' or 'authors', got {variant!r}")
         if not isinstance(horizon, int) or horizon < 1:
             raise ValueError(
                 f"horizon (the maximum path size K) must be an integer >= 1, got {horizon!r}"

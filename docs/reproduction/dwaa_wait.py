@@ -1,60 +1,115 @@
 """Where a scripted team spends a two_rooms episode (REPRODUCTION.md, V-A).
 
 Per robot: the share of the steps with more than half of its allocated belief mass in the small
-room (which it cannot clear; allocating methods only) and the share of the steps it stood still
-(< 0.1 m/s). Allocating every robot's subset at every step for the count does not change the
-episode (a robot's plan only uses the subset allocated right before it).
+room (which it cannot clear; allocating methods only), the share of the steps it stood still
+(< 0.1 m/s), and the share it stood still although at least ``--work`` (default 5 %) of its
+allocated mass was in the large room, where it could clear it ("parked with work"). For the team:
+the times at which the belief mass left in the large room first fell below 10, 5, 2 and 1 % (the
+last is the completion time), so the end game — the last few per cent — can be told apart from
+the sweep. With private beliefs (noPF-noDWAA), the mass each robot's own belief still puts in the
+large room when the episode ends (the shared oracle filter, on which completion is measured,
+holds every robot's readings; a robot's own holds only its own). Allocating every robot's subset
+at every step for the count does not change the episode (a robot's plan only uses the subset
+allocated right before it).
 
-    python docs/reproduction/dwaa_wait.py SEED [METHOD] [OPTION=VALUE ...]
+    python docs/reproduction/dwaa_wait.py SEED [METHOD] [OPTION=VALUE ...] [--scenario NAME]
     python docs/reproduction/dwaa_wait.py 0 pf_dwaa profile=authors
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
+import math
 
 import numpy as np
 
 import acp_env
 from acp_env.policies import make_policy
 
+LEVELS = (0.10, 0.05, 0.02, 0.01)
 
-def main(argv: list[str]) -> None:
-    seed = int(argv[0])
-    method = argv[1] if len(argv) > 1 else "pf_dwaa"
-    options = dict(item.split("=", 1) for item in argv[2:])
-    env = acp_env.parallel_env("two_rooms")
-    policy = make_policy(method, env, **options)
-    observations, infos = env.reset(seed=seed)
-    policy.reset(seed)
+
+def _parse_value(text: str) -> object:
+    """Policy options from the command line: numbers and booleans as such, else the string."""
+    lowered = text.lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("seed", type=int)
+    parser.add_argument("method", nargs="?", default="pf_dwaa")
+    parser.add_argument("options", nargs="*", help="policy options NAME=VALUE")
+    parser.add_argument("--scenario", default="two_rooms")
+    parser.add_argument("--work", type=float, default=0.05, help="'work' share of the subset")
+    args = parser.parse_args(argv)
+    options = {k: _parse_value(v) for k, v in (item.split("=", 1) for item in args.options)}
+    env = acp_env.parallel_env(args.scenario)
+    policy = make_policy(args.method, env, **options)
+    observations, infos = env.reset(seed=args.seed)
+    policy.reset(args.seed)
     base = env.unwrapped
     small = base.floorplan.room_names.index("small")
     m = base.n_robots
-    mostly_small, parked, steps = np.zeros(m), np.zeros(m), 0
+    mostly_small, parked, parked_with_work, steps = np.zeros(m), np.zeros(m), np.zeros(m), 0
+    crossed = dict.fromkeys(LEVELS, math.nan)
     previous = base.robot_positions.copy()
-    allocate = getattr(policy, "_allocate", None) if hasattr(policy, "_subsets") else None
+    allocating = hasattr(policy, "_subsets") and getattr(policy, "allocation", "none") != "none"
     while env.agents:
         observations, _, _, _, infos = env.step(policy.act(observations, infos))
         weights = base.belief.weights
         in_small = base.floorplan.room_of(base.belief.positions) == small
-        if allocate is not None and policy.allocation != "none":
-            allocate(list(range(m)))  # particle indices change at every resampling
+        reachable_share = np.ones(m)
+        if allocating:
+            policy._allocate(list(range(m)))  # particle indices change at every resampling
             for i, subset in enumerate(policy._subsets):
                 total = weights[subset].sum()
-                if total > 0 and weights[subset][in_small[subset]].sum() > 0.5 * total:
+                small_mass = weights[subset][in_small[subset]].sum()
+                if total > 0 and small_mass > 0.5 * total:
                     mostly_small[i] += 1
+                reachable_share[i] = 1.0 - small_mass / total if total > 0 else 0.0
         speed = np.hypot(*(base.robot_positions - previous).T) / base.dt
-        parked += speed < 0.1
+        still = speed < 0.1
+        parked += still
+        parked_with_work += still & (reachable_share >= args.work)
         previous = base.robot_positions.copy()
         steps += 1
+        mass = base.belief.accessible_mass()
+        for level in LEVELS:
+            if math.isnan(crossed[level]) and mass < level:
+                crossed[level] = base.sim_time
     metrics = base.episode_metrics()
     print(
-        f"seed {seed}, {method} {options}: {base.sim_time:.1f} s, "
+        f"seed {args.seed}, {args.method} {options}: {base.sim_time:.1f} s, "
         f"{metrics['collisions_robot_robot']} robot-robot contacts"
     )
-    print("  steps with > 50 % of the allocated mass in the small room:", mostly_small / steps)
+    print(
+        "  large-room mass first below "
+        + ", ".join(f"{100 * k:.0f} %: {v:.1f} s" for k, v in crossed.items())
+    )
+    if allocating:
+        print(
+            "  steps with > 50 % of the allocated mass in the small room:",
+            np.round(mostly_small / steps, 2),
+        )
     print("  steps parked (< 0.1 m/s):", np.round(parked / steps, 2))
+    if allocating:
+        print(
+            f"  steps parked with >= {100 * args.work:.0f} % of the allocated mass reachable:",
+            np.round(parked_with_work / steps, 2),
+        )
+    own = getattr(policy, "own_beliefs", [])
+    if own:  # noPF-noDWAA: what each robot itself believes when the oracle filter is clear
+        left = [pf.accessible_mass() for pf in own]
+        print("  each robot's own belief, mass left in the large room:", np.round(left, 2))
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    main()

@@ -31,6 +31,7 @@ from baselines.allocation import (
     allocation_overlap,
     consistent_owners,
     divide,
+    divide_authors,
     fixed_area_bounds,
     fixed_area_owners,
 )
@@ -512,3 +513,164 @@ def test_consistent_slabs_with_particles_a_rounding_error_apart() -> None:
     order = np.lexsort((np.arange(2), across, along))
     assert np.all(np.diff(owners[order]) >= 0)
     assert sorted(owners.tolist()) == [0, 1]
+
+
+# --------------------------------------------------------------------------------------------
+# The authors' code (variant "authors"): divide_1to1 of motion_planner_coop.py
+
+
+def divide_1to1_transcribed(
+    positions: npt.NDArray[np.float64],
+    weights: npt.NDArray[np.float64],
+    lw: float,
+    rw: float,
+    izq: npt.NDArray[np.float64],
+    dcha: npt.NDArray[np.float64],
+    slack: float,
+) -> npt.NDArray[np.bool_]:
+    """The authors' divide_1to1 transcribed line by line (lists, index(max()), pop), to check
+    the heap version: the mask of the left (izq) side."""
+    left: list[int] = []
+    right: list[int] = []
+    ml_dl: list[float] = []
+    mr_dr: list[float] = []
+    wl = wr = 0.0
+    for j in range(len(weights)):
+        dl = float(np.hypot(*(positions[j] - izq)))
+        dr = float(np.hypot(*(positions[j] - dcha)))
+        w = float(weights[j])
+        if abs(dl - min(dl, dr)) < 0.01:
+            if wl < lw:
+                wl += w
+                left.append(j)
+                ml_dl.append(dl)
+            elif lw > 0 and (not left or dl < max(ml_dl)):
+                wl += w
+                left.append(j)
+                ml_dl.append(dl)
+                while wl - lw > slack:
+                    ind = ml_dl.index(max(ml_dl))
+                    q = left.pop(ind)
+                    ml_dl.pop(ind)
+                    right.append(q)
+                    mr_dr.append(float(np.hypot(*(positions[q] - dcha))))
+                    wr += float(weights[q])
+                    wl -= float(weights[q])
+            else:
+                wr += w
+                right.append(j)
+                mr_dr.append(dr)
+        else:
+            if wr < rw:
+                wr += w
+                right.append(j)
+                mr_dr.append(dr)
+            elif rw > 0 and (not right or dr < max(mr_dr)):
+                wr += w
+                right.append(j)
+                mr_dr.append(dr)
+                while wr - rw > slack:
+                    ind = mr_dr.index(max(mr_dr))
+                    q = right.pop(ind)
+                    mr_dr.pop(ind)
+                    left.append(q)
+                    ml_dl.append(float(np.hypot(*(positions[q] - izq))))
+                    wl += float(weights[q])
+                    wr -= float(weights[q])
+            else:
+                wl += w
+                left.append(j)
+                ml_dl.append(dl)
+    mask = np.zeros(len(weights), dtype=np.bool_)
+    mask[left] = True
+    return mask
+
+
+def test_authors_divide_keeps_up_to_the_slack_above_the_desired_weight() -> None:
+    # 16 particles of 1/16 on a line, all nearer p1, arriving farthest first: each newcomer is
+    # nearer p1 than every member. The printed algorithm keeps exactly w1 = 0.5 (8 particles);
+    # the authors' code evicts only past 0.5 + 0.1, so B1 keeps 9 (0.5625), the 9 nearest.
+    xs = np.linspace(-5.0, -20.0, 16)
+    positions = np.column_stack([xs, np.zeros(16)])
+    weights = np.full(16, 1.0 / 16.0)
+    printed = divide(positions, weights, 0.5, 0.5, P_INI, P_END)
+    authors = divide_authors(positions, weights, 0.5, 0.5, P_INI, P_END, slack=0.1)
+    assert printed.sum() == 8
+    assert authors.sum() == 9
+    assert set(np.flatnonzero(authors)) == set(range(7, 16))  # the 9 nearest p_ini
+    assert divide_authors(positions, weights, 0.5, 0.5, P_INI, P_END, slack=0.0).sum() == 8
+
+
+def test_authors_divide_sends_a_far_particle_across_without_checking_the_other_side() -> None:
+    # B1 is full (w1 = 0.25 reached by the first particle); the next ones are nearer p1 but
+    # farther from it than B1's member, so they go to B2 although w2 = 0.
+    positions = np.array([[-24.0, 0.0], [-10.0, 0.0], [-8.0, 0.0], [-6.0, 0.0]])
+    weights = np.full(4, 0.25)
+    mask = divide_authors(positions, weights, 0.25, 0.0, P_INI, P_END, slack=0.1)
+    assert mask.tolist() == [True, False, False, False]
+
+
+def test_authors_divide_gives_a_near_tie_to_p1() -> None:
+    # 0.5 cm nearer p2 still counts as p1's side (the authors' 1 cm test); 2 cm does not.
+    positions = np.array([[0.0025, 0.0], [0.01, 0.0]])
+    mask = divide_authors(positions, np.ones(2), 5.0, 5.0, P_INI, P_END, slack=0.1)
+    assert mask.tolist() == [True, False]
+
+
+@settings(max_examples=150, deadline=None)
+@given(particle_sets(max_n=150), axes(), st.floats(0.0, 1.0), st.floats(0.0, 0.3))
+def test_authors_divide_matches_the_transcribed_code(
+    particles: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
+    axis: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
+    share: float,
+    slack: float,
+) -> None:
+    positions, weights = particles
+    total = float(np.sum(weights))
+    w1, w2 = share * total, (1.0 - share) * total
+    expected = divide_1to1_transcribed(positions, weights, w1, w2, *axis, slack * total)
+    got = divide_authors(positions, weights, w1, w2, *axis, slack=slack * total)
+    assert got.tolist() == expected.tolist()
+
+
+def test_authors_allocation_on_two_rooms_overfills_within_the_slack() -> None:
+    # Equal weights (the authors' resampled cloud), m = 4: each robot's weight lies between its
+    # quarter and the quarter + 0.1, the slack; the printed algorithm gives exactly a quarter.
+    positions = two_rooms_particles(0)
+    weights = np.full(1000, 1e-3)
+    shares = [
+        float(weights[allocate(positions, weights, 4, i, P_INI, P_END, "authors")].sum())
+        for i in range(4)
+    ]
+    printed = [
+        float(weights[allocate(positions, weights, 4, i, P_INI, P_END, "paper")].sum())
+        for i in range(4)
+    ]
+    assert printed == pytest.approx([0.25] * 4)
+    # measured: [0.349, 0.137, 0.178, 0.349]: the end robots split once and keep the slack,
+    # the middle ones are left with less than a quarter
+    assert all(0.25 - 1e-9 <= s <= 0.35 + 1e-9 for s in shares[:1] + shares[-1:])
+    assert max(shares[1:3]) < 0.25
+    assert sum(shares) == pytest.approx(1.0, abs=0.02)  # nearly every particle once
+    assert allocate(positions, weights, 1, 0, P_INI, P_END, "authors").size == 1000
+    overlap, unassigned = allocation_overlap(positions, weights, 4, P_INI, P_END, "authors")
+    assert overlap + unassigned > 0  # not a partition: each robot's splits see its own sets
+
+
+def test_pf_dwaa_with_the_authors_variant_plans_on_the_authors_allocation() -> None:
+    import acp_env
+    from acp_env.policies import make_policy
+
+    env = acp_env.parallel_env("two_rooms")
+    policy = make_policy("pf_dwaa", env, variant="authors")
+    env.reset(seed=3)
+    policy.reset(3)
+    base = env.unwrapped
+    policy._allocate(list(range(base.n_robots)))
+    pf = base.belief
+    for i in range(base.n_robots):
+        expected = allocate(
+            pf.positions, pf.weights, base.n_robots, i, P_INI, P_END, variant="authors"
+        )
+        assert policy._subsets[i].tolist() == expected.tolist()
+    env.close()

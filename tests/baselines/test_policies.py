@@ -197,7 +197,7 @@ def test_options_reach_the_planner() -> None:
     [
         ({"horizon": 0}, "horizon"),
         ({"horizon": 2.5}, "horizon"),
-        ({"variant": "x"}, "variant must be 'paper' or 'consistent', got 'x'"),
+        ({"variant": "x"}, "variant must be 'paper', 'consistent' or 'authors', got 'x'"),
         ({"n_iterations": 0}, "n_iterations"),
         ({"step": -1.0}, "step"),
         ({"replan_period_s": 0.0}, "replan_period_s"),
