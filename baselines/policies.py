@@ -520,6 +520,10 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             out["mean_overlap_map_share"] = (
                 float(np.mean(self.overlap_shares)) if self.overlap_shares else 0.0
             )
+        if self.own_beliefs:  # noPF-noDWAA: how sure each robot itself is at the end
+            own_mass = [pf.accessible_mass() for pf in self.own_beliefs]
+            out["own_belief_accessible_mass_min"] = float(min(own_mass))
+            out["own_belief_accessible_mass_max"] = float(max(own_mass))
         return out
 
 

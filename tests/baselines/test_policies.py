@@ -404,6 +404,12 @@ def test_nopf_nodwaa_robots_have_their_own_beliefs() -> None:
     for i, pf in enumerate(beliefs):
         near = np.hypot(*(pf.positions - env.unwrapped.robot_positions[i]).T) < 0.3
         assert pf.weights[near].sum() < 0.01
+    # the episode row says how sure the least and the most sure robot is (REPRODUCTION.md V-A)
+    own_mass = [pf.accessible_mass() for pf in beliefs]
+    metrics = policy.metrics()
+    assert metrics["own_belief_accessible_mass_min"] == min(own_mass)
+    assert metrics["own_belief_accessible_mass_max"] == max(own_mass)
+    assert "own_belief_accessible_mass_min" not in baselines.make_policy("pf_dwaa", env).metrics()
 
 
 def _after_step(reading_of_robot_1: bool, collapse: bool = False) -> list[tuple[FloatArray, ...]]:
