@@ -2,15 +2,15 @@
 
 Per robot: the share of the steps with more than half of its allocated belief mass in the small
 room (which it cannot clear; allocating methods only), the share of the steps it stood still
-(< 0.1 m/s), and the share it stood still although at least ``--work`` (default 5 %) of its
-allocated mass was in the large room, where it could clear it ("parked with work"). For the team:
-the times at which the belief mass left in the large room first fell below 10, 5, 2 and 1 % (the
-last is the completion time), so the end game — the last few per cent — can be told apart from
-the sweep. With private beliefs (noPF-noDWAA), the mass each robot's own belief still puts in the
-large room when the episode ends (the shared oracle filter, on which completion is measured,
-holds every robot's readings; a robot's own holds only its own). Allocating every robot's subset
-at every step for the count does not change the episode (a robot's plan only uses the subset
-allocated right before it).
+(< 0.1 m/s), and the share it stood still although some (> 0), at least 1 % or at least 5 % of
+its allocated mass was in the large room, where it could clear it ("parked with work"). For the
+team: the times at which the belief mass left in the large room first fell below 10, 5, 2 and
+1 % (the last is the completion time), which tell the end game from the sweep. With private
+beliefs (noPF-noDWAA): the mass each robot's own belief still puts in the large room when the
+episode ends (the shared oracle filter, on which completion is measured, holds every robot's
+readings; a robot's own holds only its own). Allocating every robot's subset at every step for
+the count does not change the episode (a robot's plan only uses the subset allocated right
+before it).
 
     python docs/reproduction/dwaa_wait.py SEED [METHOD] [OPTION=VALUE ...] [--scenario NAME]
     python docs/reproduction/dwaa_wait.py 0 pf_dwaa profile=authors
@@ -27,6 +27,7 @@ import acp_env
 from acp_env.policies import make_policy
 
 LEVELS = (0.10, 0.05, 0.02, 0.01)
+WORK = (0.0, 0.01, 0.05)  # reachable shares of a robot's subset ("parked with work" above them)
 
 
 def _parse_value(text: str) -> object:
@@ -48,7 +49,6 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("method", nargs="?", default="pf_dwaa")
     parser.add_argument("options", nargs="*", help="policy options NAME=VALUE")
     parser.add_argument("--scenario", default="two_rooms")
-    parser.add_argument("--work", type=float, default=0.05, help="'work' share of the subset")
     args = parser.parse_args(argv)
     options = {k: _parse_value(v) for k, v in (item.split("=", 1) for item in args.options)}
     env = acp_env.parallel_env(args.scenario)
@@ -58,7 +58,8 @@ def main(argv: list[str] | None = None) -> None:
     base = env.unwrapped
     small = base.floorplan.room_names.index("small")
     m = base.n_robots
-    mostly_small, parked, parked_with_work, steps = np.zeros(m), np.zeros(m), np.zeros(m), 0
+    mostly_small, parked, steps = np.zeros(m), np.zeros(m), 0
+    parked_with_work = np.zeros((len(WORK), m))
     crossed = dict.fromkeys(LEVELS, math.nan)
     previous = base.robot_positions.copy()
     allocating = hasattr(policy, "_subsets") and getattr(policy, "allocation", "none") != "none"
@@ -78,7 +79,10 @@ def main(argv: list[str] | None = None) -> None:
         speed = np.hypot(*(base.robot_positions - previous).T) / base.dt
         still = speed < 0.1
         parked += still
-        parked_with_work += still & (reachable_share >= args.work)
+        for k, share in enumerate(WORK):
+            parked_with_work[k] += still & (
+                reachable_share > share if share == 0 else reachable_share >= share
+            )
         previous = base.robot_positions.copy()
         steps += 1
         mass = base.belief.accessible_mass()
@@ -101,10 +105,12 @@ def main(argv: list[str] | None = None) -> None:
         )
     print("  steps parked (< 0.1 m/s):", np.round(parked / steps, 2))
     if allocating:
-        print(
-            f"  steps parked with >= {100 * args.work:.0f} % of the allocated mass reachable:",
-            np.round(parked_with_work / steps, 2),
-        )
+        for share, count in zip(WORK, parked_with_work, strict=True):
+            bound = "> 0 %" if share == 0 else f">= {100 * share:.0f} %"
+            print(
+                f"  steps parked with {bound} of the allocated mass reachable:",
+                np.round(count / steps, 2),
+            )
     own = getattr(policy, "own_beliefs", [])
     if own:  # noPF-noDWAA: what each robot itself believes when the oracle filter is clear
         left = [pf.accessible_mass() for pf in own]
