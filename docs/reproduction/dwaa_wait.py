@@ -4,13 +4,14 @@ Per robot: the share of the steps with more than half of its allocated belief ma
 room (which it cannot clear; allocating methods only), the share of the steps it stood still
 (< 0.1 m/s), and the share it stood still although some (> 0), at least 1 % or at least 5 % of
 its allocated mass was in the large room, where it could clear it ("parked with work"). For the
-team: the times at which the belief mass left in the large room first fell below 10, 5, 2 and
-1 % (the last is the completion time), which tell the end game from the sweep. With private
-beliefs (noPF-noDWAA): the mass each robot's own belief still puts in the large room when the
-episode ends (the shared oracle filter, on which completion is measured, holds every robot's
-readings; a robot's own holds only its own). Allocating every robot's subset at every step for
-the count does not change the episode (a robot's plan only uses the subset allocated right
-before it).
+team: the times at which the belief mass left in the large room first fell below 50, 25, 10, 5,
+2 and 1 % (the last is the completion time), which tell the end game from the sweep, and how
+many robots had more than half of their allocated mass in the small room at each of those times.
+With private beliefs (noPF-noDWAA): the mass each robot's own belief still puts in the large
+room when the episode ends (the shared oracle filter, on which completion is measured, holds
+every robot's readings; a robot's own holds only its own). Allocating every robot's subset at
+every step for the count does not change the episode (a robot's plan only uses the subset
+allocated right before it).
 
     python docs/reproduction/dwaa_wait.py SEED [METHOD] [OPTION=VALUE ...] [--scenario NAME]
     python docs/reproduction/dwaa_wait.py 0 pf_dwaa profile=authors
@@ -26,7 +27,7 @@ import numpy as np
 import acp_env
 from acp_env.policies import make_policy
 
-LEVELS = (0.10, 0.05, 0.02, 0.01)
+LEVELS = (0.50, 0.25, 0.10, 0.05, 0.02, 0.01)
 WORK = (0.0, 0.01, 0.05)  # reachable shares of a robot's subset ("parked with work" above them)
 
 
@@ -61,6 +62,7 @@ def main(argv: list[str] | None = None) -> None:
     mostly_small, parked, steps = np.zeros(m), np.zeros(m), 0
     parked_with_work = np.zeros((len(WORK), m))
     crossed = dict.fromkeys(LEVELS, math.nan)
+    idle_at: dict[float, int] = {}  # robots mostly allocated the small room, at each crossing
     previous = base.robot_positions.copy()
     allocating = hasattr(policy, "_subsets") and getattr(policy, "allocation", "none") != "none"
     while env.agents:
@@ -68,6 +70,7 @@ def main(argv: list[str] | None = None) -> None:
         weights = base.belief.weights
         in_small = base.floorplan.room_of(base.belief.positions) == small
         reachable_share = np.ones(m)
+        mostly_small_now = np.zeros(m, dtype=bool)
         if allocating:
             policy._allocate(list(range(m)))  # particle indices change at every resampling
             for i, subset in enumerate(policy._subsets):
@@ -75,6 +78,7 @@ def main(argv: list[str] | None = None) -> None:
                 small_mass = weights[subset][in_small[subset]].sum()
                 if total > 0 and small_mass > 0.5 * total:
                     mostly_small[i] += 1
+                    mostly_small_now[i] = True
                 reachable_share[i] = 1.0 - small_mass / total if total > 0 else 0.0
         speed = np.hypot(*(base.robot_positions - previous).T) / base.dt
         still = speed < 0.1
@@ -89,6 +93,7 @@ def main(argv: list[str] | None = None) -> None:
         for level in LEVELS:
             if math.isnan(crossed[level]) and mass < level:
                 crossed[level] = base.sim_time
+                idle_at[level] = int(mostly_small_now.sum())
     metrics = base.episode_metrics()
     print(
         f"seed {args.seed}, {args.method} {options}: {base.sim_time:.1f} s, "
@@ -99,6 +104,10 @@ def main(argv: list[str] | None = None) -> None:
         + ", ".join(f"{100 * k:.0f} %: {v:.1f} s" for k, v in crossed.items())
     )
     if allocating:
+        print(
+            "  robots with > 50 % of their allocated mass in the small room then: "
+            + ", ".join(f"{100 * k:.0f} %: {v}" for k, v in idle_at.items())
+        )
         print(
             "  steps with > 50 % of the allocated mass in the small room:",
             np.round(mostly_small / steps, 2),
