@@ -5,8 +5,9 @@ cleared, completion time mean ± std (min–max) over those that cleared, robot�
 robot–wall contacts, the belief mass left in the large room at the end, plan time per robot,
 and, for private beliefs (noPF-noDWAA), the mass the least and the most sure robot's own belief
 still put in the large room at the end (``extra_metrics``). Where the run saved traces
-(``traces/EPISODE_ID.npz``): the time at which the large room's mass first fell below 2 % (the
-sweep) and the time from there to completion (the end game), over the episodes that cleared.
+(``traces/EPISODE_ID.npz``), over the episodes that cleared: when the large room's mass first
+fell below 50 % (from then on the closed room holds most of the belief), the time from there to
+2 % (the rest of the sweep) and from 2 % to completion (the end game).
 Rows of the same (scenario, method, seed) in several files must agree (episodes are
 deterministic); the first is kept.
 
@@ -24,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+HALF = 0.5  # large-room mass below which the closed room holds most of the belief
 SWEPT = 0.02  # large-room mass at which the sweep is over and the end game begins
 
 
@@ -56,14 +58,20 @@ def _number(text: str) -> float | None:
     return float(text) if text not in ("", "None", "nan") else None
 
 
-def _sweep_time(folder: Path, episode_id: str) -> float | None:
-    """[s] when the episode's large-room mass first fell below :data:`SWEPT`, from its trace."""
+def _crossings(folder: Path, episode_id: str) -> tuple[float, float] | None:
+    """[s] when the episode's large-room mass first fell below :data:`HALF` and :data:`SWEPT`,
+    from its trace (None without a trace or if it never did)."""
     trace = folder / "traces" / f"{episode_id}.npz"
     if not trace.exists():
         return None
     with np.load(trace) as data:
-        below = np.flatnonzero(data["accessible_mass"] < SWEPT)
-        return float(data["time_s"][below[0]]) if below.size else None
+        times = []
+        for level in (HALF, SWEPT):
+            below = np.flatnonzero(data["accessible_mass"] < level)
+            if not below.size:
+                return None
+            times.append(float(data["time_s"][below[0]]))
+        return times[0], times[1]
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -82,9 +90,9 @@ def main(argv: list[str] | None = None) -> None:
         "| scenario | method | seeds | cleared | completion time [s], mean ± std (min–max) "
         "| robot–robot contacts | robot–wall contacts | large-room mass left at the end "
         "| plan time per robot [ms] | own beliefs' large-room mass at the end, min / max "
-        "| sweep: below 2 % at [s] | end game: 2 % to cleared [s] |"
+        "| below 50 % at [s] | 50 % to 2 % [s] | end game: 2 % to cleared [s] |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for (scenario, method), by_seed in rows.items():
         episodes = list(by_seed.values())
         times = [
@@ -108,20 +116,22 @@ def main(argv: list[str] | None = None) -> None:
             f"{_stats(own_min, 2)} / {_stats(own_max, 2)} (n={len(own_min)})" if own_min else "—"
         )
         plan = [v for r in episodes if (v := _number(r["mean_plan_ms"])) is not None]
-        sweeps, ends = [], []
+        halves, sweeps, ends = [], [], []
         for r in episodes:
             done = _number(r["completion_time_s"])
-            swept = _sweep_time(Path(r["_folder"]), r["episode_id"])
-            if done is not None and swept is not None:
-                sweeps.append(swept)
-                ends.append(done - swept)
+            crossed = _crossings(Path(r["_folder"]), r["episode_id"])
+            if done is not None and crossed is not None:
+                halves.append(crossed[0])
+                sweeps.append(crossed[1] - crossed[0])
+                ends.append(done - crossed[1])
         print(
             f"| {scenario} | {method} | {_seeds(list(by_seed))} | {len(times)}/{len(episodes)} "
             f"| {_stats(times)}{span} "
             f"| {_stats([float(r['collisions_robot_robot']) for r in episodes])} "
             f"| {_stats([float(r['collisions_robot_wall']) for r in episodes])} "
             f"| {_stats([float(r['final_accessible_mass']) for r in episodes], 3)} "
-            f"| {_stats(plan)} | {own_text} | {_stats(sweeps)} | {_stats(ends)} |"
+            f"| {_stats(plan)} | {own_text} "
+            f"| {_stats(halves)} | {_stats(sweeps)} | {_stats(ends)} |"
         )
 
 
