@@ -12,6 +12,11 @@ Rows of the same (scenario, method, seed) in several files must agree (episodes 
 deterministic); the first is kept.
 
     python docs/reproduction/va_table.py runs/two_rooms_dwaa_variants/episodes.csv ...
+    python docs/reproduction/va_table.py --paired pf_dwaa nopf_nodwaa runs/*/episodes.csv
+
+``--paired A B``: instead of the table, A against B on the seeds both cleared in scenario
+``two_rooms``: in how many A was faster, the median and mean of A − B, and the Wilcoxon
+signed-rank test's p-value.
 """
 
 from __future__ import annotations
@@ -74,9 +79,29 @@ def _crossings(folder: Path, episode_id: str) -> tuple[float, float] | None:
         return times[0], times[1]
 
 
+def _paired(rows: dict[tuple[str, str], dict[int, dict[str, str]]], a: str, b: str) -> None:
+    """Print A against B, seed by seed, over the two_rooms seeds both cleared."""
+    from scipy.stats import wilcoxon
+
+    first, second = rows[("two_rooms", a)], rows[("two_rooms", b)]
+    pairs = [
+        (x, y)
+        for seed in sorted(set(first) & set(second))
+        if (x := _number(first[seed]["completion_time_s"])) is not None
+        and (y := _number(second[seed]["completion_time_s"])) is not None
+    ]
+    diff = np.array([x - y for x, y in pairs])
+    print(
+        f"{a} - {b} on {len(pairs)} seeds both cleared: {a} faster on {int((diff < 0).sum())}, "
+        f"median {np.median(diff):+.1f} s, mean {diff.mean():+.1f} s, "
+        f"Wilcoxon signed-rank p = {wilcoxon(diff).pvalue:.2f}"
+    )
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("csv", nargs="+", type=Path)
+    parser.add_argument("--paired", nargs=2, metavar=("A", "B"), help="compare two methods")
     args = parser.parse_args(argv)
     rows: dict[tuple[str, str], dict[int, dict[str, str]]] = defaultdict(dict)
     for path in args.csv:
@@ -86,6 +111,9 @@ def main(argv: list[str] | None = None) -> None:
                     continue
                 row["_folder"] = str(path.parent)
                 rows[(row["scenario"], row["method"])].setdefault(int(row["seed"]), row)
+    if args.paired:
+        _paired(rows, *args.paired)
+        return
     print(
         "| scenario | method | seeds | cleared | completion time [s], mean ± std (min–max) "
         "| robot–robot contacts | robot–wall contacts | large-room mass left at the end "
