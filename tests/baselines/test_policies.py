@@ -23,6 +23,8 @@ from acp_env.policies import Policy, available_policies
 from acp_env.rollout import run_episode
 from baselines.allocation import consistent_owners, fixed_area_bounds, fixed_area_owners
 from baselines.policies import EntropyPlannerPolicy, LawnmowerPolicy
+from baselines.rrt_star import plan
+from baselines.strategies import FixedAreaAllocator
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -190,6 +192,33 @@ def test_options_reach_the_planner() -> None:
     assert policy.variant == "consistent" and policy.replan_period_s == 1.5
     assert policy.allocation == "dwaa" and policy.belief_mode == "shared"
     run_episode(env, policy, seed=0)
+
+
+@pytest.mark.parametrize("name", RRT_METHODS)
+def test_the_planner_takes_sigma_from_the_filter_it_plans_on(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Not from the scenario's ``filter.sigma``: here every filter's σ differs from it."""
+    import baselines.policies as policies
+
+    env = _env()
+    policy = baselines.make_policy(name, env, **SMALL_TREE)
+    assert isinstance(policy, EntropyPlannerPolicy)
+    observations, infos = env.reset(seed=0)
+    policy.reset(seed=0)
+    filters = [*policy.own_beliefs, env.unwrapped.belief]
+    for k, pf in enumerate(filters):
+        pf.sigma = 0.2 + 0.01 * k
+    used: list[float] = []
+
+    def recording_plan(*args: Any, **kwargs: Any) -> Any:
+        used.append(args[5])
+        return plan(*args, **kwargs)
+
+    monkeypatch.setattr(policies, "plan", recording_plan)
+    policy.act(observations, infos)
+    expected = [pf.sigma for pf in policy.own_beliefs] or [env.unwrapped.belief.sigma] * 4
+    assert used == expected and env.unwrapped.config.filter.sigma not in used
 
 
 @pytest.mark.parametrize(
@@ -472,7 +501,8 @@ def test_fixed_area_subsets_are_the_particles_in_each_region(scenario: str) -> N
             n_checked += 1
         observations, _, _, _, infos = env.step(actions)
     assert n_checked >= 2
-    np.testing.assert_array_equal(policy._bounds, bounds)  # fixed: never recut
+    assert isinstance(policy.allocator, FixedAreaAllocator)
+    np.testing.assert_array_equal(policy.allocator.bounds, bounds)  # fixed: never recut
 
 
 # ---------------------------------------------------------------------------- rendering
@@ -635,5 +665,5 @@ def test_reachable_only_falls_back_to_every_particle_when_none_is_reachable() ->
     policy.reset(seed=0)
     belief = env.unwrapped.belief
     belief.set_particles(np.column_stack([np.linspace(20.5, 22.1, 50), np.zeros(50)]))
-    positions, weights = policy._particles(0)
+    _, positions, weights = policy._particles(0)
     assert len(positions) == 50 and weights.sum() == pytest.approx(1.0)
