@@ -275,7 +275,8 @@ class EntropyPlannerPolicy(ScriptedPolicy):
     """The paper's planners: (allocated) particles → entropy fixed-depth RRT* → follow.
 
     Two strategies (:mod:`baselines.strategies`) make the method: ``allocation``, the
-    allocator — ``"dwaa"`` (paper III-C; ``variant`` ``"paper"`` or ``"consistent"``),
+    allocator — ``"dwaa"`` (paper III-C; ``variant`` ``"paper"``, ``"consistent"`` or
+    ``"authors"``, :func:`baselines.allocation.allocate`),
     ``"fixed_area"`` or ``"none"``; and ``belief``, the belief source — ``"shared"`` (the env's
     filter: the paper's shared PF, or with the env's ``belief.mode: decentralised`` each robot's
     networked filter, allocating on it or on the agreed snapshot, ``allocate_on``) or ``"own"``
@@ -301,7 +302,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
         *,
         allocation: Literal["dwaa", "none", "fixed_area"] = "dwaa",
         belief: Literal["shared", "own"] = "shared",
-        variant: Literal["paper", "consistent"] = "paper",
+        variant: Literal["paper", "consistent", "authors"] = "paper",
         profile: str = DEFAULT_PROFILE,
         horizon: int = 20,
         step: float | None = None,
@@ -507,6 +508,10 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             out["mean_overlap_map_share"] = (
                 float(np.mean(self.overlap_shares)) if self.overlap_shares else 0.0
             )
+        if self.own_beliefs:  # noPF-noDWAA: how sure each robot itself is at the end
+            own_mass = [pf.accessible_mass() for pf in self.own_beliefs]
+            out["own_belief_accessible_mass_min"] = float(min(own_mass))
+            out["own_belief_accessible_mass_max"] = float(max(own_mass))
         return out
 
 
@@ -518,8 +523,8 @@ def _check_planner_options(
         raise ValueError(f"allocation must be 'dwaa', 'none' or 'fixed_area', got {allocation!r}")
     if belief not in ("shared", "own"):
         raise ValueError(f"belief must be 'shared' or 'own', got {belief!r}")
-    if variant not in ("paper", "consistent"):
-        raise ValueError(f"variant must be 'paper' or 'consistent', got {variant!r}")
+    if variant not in ("paper", "consistent", "authors"):
+        raise ValueError(f"variant must be 'paper', 'consistent' or 'authors', got {variant!r}")
     if not isinstance(horizon, int) or horizon < 1:
         raise ValueError(
             f"horizon (the maximum path size K) must be an integer >= 1, got {horizon!r}"

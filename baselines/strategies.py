@@ -111,7 +111,10 @@ class DWAAAllocator(Allocator):
     name = "dwaa"
 
     def __init__(
-        self, variant: Literal["paper", "consistent"], p_ini: FloatArray, p_end: FloatArray
+        self,
+        variant: Literal["paper", "consistent", "authors"],
+        p_ini: FloatArray,
+        p_end: FloatArray,
     ) -> None:
         self.variant = variant
         self.p_ini, self.p_end = p_ini, p_end
@@ -161,7 +164,7 @@ class FixedAreaAllocator(Allocator):
 def make_allocator(
     name: AllocationName,
     env: ACPParallelEnv,
-    variant: Literal["paper", "consistent"],
+    variant: Literal["paper", "consistent", "authors"],
     p_ini: FloatArray,
     p_end: FloatArray,
 ) -> Allocator:
