@@ -174,6 +174,41 @@ class FusionStrategy(ABC):
         return inbox
 
 
+class _BeliefExchange(FusionStrategy):
+    """A strategy that filters its own readings and, at every broadcast step, sends every
+    robot it reaches one payload summarising its belief (:meth:`_payload`); what a robot does
+    with its fresh inbox is :meth:`_receive`. Payloads are made in robot order, so each robot's
+    generator is drawn from in the same order every run."""
+
+    def step(
+        self,
+        step: int,
+        positions: FloatArray,
+        readings: BoolArray,
+        alive: BoolArray,
+        rng: np.random.Generator,
+    ) -> list[Message]:
+        self._own_updates(positions, readings, alive)
+        if self.network.is_broadcast_step(step):
+            payloads: dict[tuple[int, int], Any] = {}
+            for i in map(int, np.flatnonzero(alive)):
+                payload = self._payload(i)
+                payloads.update({(i, j): payload for j in range(self.m) if j != i})
+            self.network.send(step, positions, alive, payloads, rng)
+        delivered = self.network.deliver(step, alive)
+        for j, inbox in enumerate(self._fresh(delivered, step)):
+            self._receive(j, inbox)
+        return delivered
+
+    @abstractmethod
+    def _payload(self, i: int) -> Any:
+        """What robot i sends this broadcast step (the same to every receiver)."""
+
+    @abstractmethod
+    def _receive(self, j: int, inbox: list[Message]) -> None:
+        """Fuse robot j's fresh messages (possibly none) into its filter."""
+
+
 @dataclass
 class _Snapshot:
     """A robot filter's state and its generator's, saved before a step (for replay)."""
@@ -432,34 +467,21 @@ class ReadingsFusion(FusionStrategy):
         )
 
 
-class ParticlesFusion(FusionStrategy):
+class ParticlesFusion(_BeliefExchange):
     """The authors' particle exchange with every reachable neighbour (see the module docstring)."""
 
     def _init_state(self) -> None:
         self.merges = 0
 
-    def step(
-        self,
-        step: int,
-        positions: FloatArray,
-        readings: BoolArray,
-        alive: BoolArray,
-        rng: np.random.Generator,
-    ) -> list[Message]:
-        self._own_updates(positions, readings, alive)
-        if self.network.is_broadcast_step(step):
-            payloads: dict[tuple[int, int], Any] = {}
-            for i in map(int, np.flatnonzero(alive)):
-                pf = self.filters[i]
-                k = min(self.bandwidth, pf.n_particles)
-                sample = pf.positions[systematic_sample(pf.weights, k, self.rngs[i])]
-                payloads.update({(i, j): sample for j in range(self.m) if j != i})
-            self.network.send(step, positions, alive, payloads, rng)
-        delivered = self.network.deliver(step, alive)
-        for j, inbox in enumerate(self._fresh(delivered, step)):
-            if inbox:
-                self._merge(j, [msg.payload for msg in inbox])
-        return delivered
+    def _payload(self, i: int) -> FloatArray:
+        """``bandwidth`` particles of robot i's set, drawn systematically by weight."""
+        pf = self.filters[i]
+        k = min(self.bandwidth, pf.n_particles)
+        return pf.positions[systematic_sample(pf.weights, k, self.rngs[i])]
+
+    def _receive(self, j: int, inbox: list[Message]) -> None:
+        if inbox:
+            self._merge(j, [msg.payload for msg in inbox])
 
     def _merge(self, j: int, sets: list[FloatArray]) -> None:
         """Equal-weight mixture of robot j's set and the received ones, resampled to N."""
@@ -530,7 +552,7 @@ class BeliefGrid:
         return out
 
 
-class GeometricFusion(FusionStrategy):
+class GeometricFusion(_BeliefExchange):
     """Weighted geometric mean of the robots' beliefs (see the module docstring).
 
     Each robot filters its own readings only; every ``period`` it sends the ``bandwidth``
@@ -560,29 +582,17 @@ class GeometricFusion(FusionStrategy):
     def _init_state(self) -> None:
         self.fusions = 0
 
-    def step(
-        self,
-        step: int,
-        positions: FloatArray,
-        readings: BoolArray,
-        alive: BoolArray,
-        rng: np.random.Generator,
-    ) -> list[Message]:
-        self._own_updates(positions, readings, alive)
-        if self.network.is_broadcast_step(step):
-            payloads: dict[tuple[int, int], Any] = {}
-            for i in map(int, np.flatnonzero(alive)):
-                pf = self.filters[i]
-                hist = self.grid.masses(self.grid.index(pf.positions), pf.weights)
-                message = self.grid.sparse(hist, self.bandwidth)
-                payloads.update({(i, j): message for j in range(self.m) if j != i})
-            self.network.send(step, positions, alive, payloads, rng)
-        delivered = self.network.deliver(step, alive)
-        for j, inbox in enumerate(self._fresh(delivered, step)):
-            latest = {msg.sender: msg.payload for msg in inbox}  # FIFO: the last is the newest
-            if latest:
-                self._fuse(j, [self.grid.dense(*latest[s]) for s in sorted(latest)])
-        return delivered
+    def _payload(self, i: int) -> tuple[NDArray[np.intp], FloatArray]:
+        """The ``bandwidth`` heaviest cells of robot i's belief histogram."""
+        pf = self.filters[i]
+        return self.grid.sparse(
+            self.grid.masses(self.grid.index(pf.positions), pf.weights), self.bandwidth
+        )
+
+    def _receive(self, j: int, inbox: list[Message]) -> None:
+        latest = {msg.sender: msg.payload for msg in inbox}  # FIFO: the last is the newest
+        if latest:
+            self._fuse(j, [self.grid.dense(*latest[s]) for s in sorted(latest)])
 
     def _fuse(self, j: int, received: list[FloatArray]) -> None:
         """Robot j's filter reweighted towards the geometric mean with ``received`` (C,)
