@@ -144,8 +144,39 @@ def bench_env(quick: bool) -> list[Record]:
     """``env_steps_per_s`` (N = 1000, 2000), MPE2 simple_spread and their ratio."""
     warmup, repeats, n_steps = (10, 3, 30) if quick else (100, 11, 500)
     rng = np.random.default_rng(0)
+    envs, actions = _acp_envs(rng)
+    out: list[Record] = []
+    mpe = _mpe2_env(rng, out)
+    if mpe is not None:
+        envs["mpe2"], actions["mpe2"] = mpe
+    rates = _interleaved_rates(envs, actions, warmup, repeats, n_steps)
+    out.extend(
+        record(
+            "env_steps_per_s",
+            statistics.median(rates[f"acp_{n}"]),
+            "1/s",
+            scenario=SCENARIO,
+            n_particles=n,
+            n_robots=N_ROBOTS,
+        )
+        for n in ENV_PARTICLES
+    )
+    out.extend(_decentralised_records(rates))
+    if "mpe2" in rates:
+        out.extend(_mpe2_records(rates))
+    for env in envs.values():
+        env.close()
+    return out
+
+
+Actions = list[dict[str, NDArray[np.float32]]]
+
+
+def _acp_envs(rng: np.random.Generator) -> tuple[dict[str, Any], dict[str, Actions]]:
+    """The measured acp envs (shared belief at each N, decentralised at N = 1000) and a
+    block of random actions for each."""
     envs: dict[str, Any] = {}
-    actions: dict[str, list[dict[str, NDArray[np.float32]]]] = {}
+    actions: dict[str, Actions] = {}
     for n in ENV_PARTICLES:
         env = _make_env(n)
         envs[f"acp_{n}"] = env
@@ -153,7 +184,11 @@ def bench_env(quick: bool) -> list[Record]:
     for network, overrides in DECENTRALISED.items():
         envs[f"dec_{network}"] = _make_env(1000, **overrides)
         actions[f"dec_{network}"] = actions["acp_1000"]
-    out: list[Record] = []
+    return envs, actions
+
+
+def _mpe2_env(rng: np.random.Generator, out: list[Record]) -> tuple[Any, Actions] | None:
+    """MPE2's simple_spread and its actions, or None (a ``suite_error`` record in ``out``)."""
     try:
         from mpe2 import simple_spread_v3
     except ImportError as exc:
@@ -166,59 +201,52 @@ def bench_env(quick: bool) -> list[Record]:
                 error=f"mpe2 is not installed ({exc}); pip install 'acp[dev]'",
             )
         )
-    else:
-        mpe = simple_spread_v3.parallel_env(
-            N=N_ROBOTS, continuous_actions=True, max_cycles=MPE2_MAX_CYCLES
-        )
-        envs["mpe2"] = mpe
-        actions["mpe2"] = _random_actions(mpe, 512, 0.0, 1.0, rng)  # its Box is [0, 1]^5
+        return None
+    mpe = simple_spread_v3.parallel_env(
+        N=N_ROBOTS, continuous_actions=True, max_cycles=MPE2_MAX_CYCLES
+    )
+    return mpe, _random_actions(mpe, 512, 0.0, 1.0, rng)  # its Box is [0, 1]^5
+
+
+def _interleaved_rates(
+    envs: dict[str, Any], actions: dict[str, Actions], warmup: int, repeats: int, n_steps: int
+) -> dict[str, list[float]]:
+    """Steps/s of each env over ``repeats`` blocks of ``n_steps``, the envs' blocks alternated
+    so that machine load hits every env alike."""
     rates: dict[str, list[float]] = {key: [] for key in envs}
     for key, env in envs.items():
         env.reset(seed=0)
         _block_rate(env, actions[key], warmup, 0)
-    for r in range(repeats):  # alternate blocks: machine load hits every env alike
+    for r in range(repeats):
         for key, env in envs.items():
             gc.collect()
             rates[key].append(_block_rate(env, actions[key], n_steps, warmup + r * n_steps))
-    for n in ENV_PARTICLES:
-        out.append(
-            record(
-                "env_steps_per_s",
-                statistics.median(rates[f"acp_{n}"]),
-                "1/s",
-                scenario=SCENARIO,
-                n_particles=n,
-                n_robots=N_ROBOTS,
-            )
-        )
-    out.extend(_decentralised_records(rates))
-    if "mpe2" in rates:
-        mpe_rate = statistics.median(rates["mpe2"])
-        out.append(
-            record(
-                "mpe2_simple_spread_steps_per_s",
-                mpe_rate,
-                "1/s",
-                scenario="simple_spread_v3",
-                n_agents=N_ROBOTS,
-                continuous_actions=True,
-                max_cycles=MPE2_MAX_CYCLES,
-            )
-        )
-        ours = statistics.median(rates["acp_1000"])
-        out.append(
-            record(
-                "env_steps_per_s_over_mpe2",
-                ours / mpe_rate,
-                "ratio",
-                scenario=SCENARIO,
-                n_particles=1000,
-                n_robots=N_ROBOTS,
-            )
-        )
-    for env in envs.values():
-        env.close()
-    return out
+    return rates
+
+
+def _mpe2_records(rates: dict[str, list[float]]) -> list[Record]:
+    """MPE2's rate and ours (N = 1000) over it."""
+    mpe_rate = statistics.median(rates["mpe2"])
+    ours = statistics.median(rates["acp_1000"])
+    return [
+        record(
+            "mpe2_simple_spread_steps_per_s",
+            mpe_rate,
+            "1/s",
+            scenario="simple_spread_v3",
+            n_agents=N_ROBOTS,
+            continuous_actions=True,
+            max_cycles=MPE2_MAX_CYCLES,
+        ),
+        record(
+            "env_steps_per_s_over_mpe2",
+            ours / mpe_rate,
+            "ratio",
+            scenario=SCENARIO,
+            n_particles=1000,
+            n_robots=N_ROBOTS,
+        ),
+    ]
 
 
 def _decentralised_records(rates: Mapping[str, list[float]]) -> list[Record]:
@@ -332,7 +360,6 @@ def bench_pf(quick: bool) -> list[Record]:
     floorplan = FloorPlan(cfg.map)
     sensor = RFIDSensor(cfg.sensor, floorplan)
     robots = _sweeps(floorplan, warmup + n_steps, N_ROBOTS)
-    readings = np.zeros(N_ROBOTS, dtype=bool)  # negative readings: what happens during search
     out: list[Record] = []
     for n in PF_PARTICLES:
         pf = ParticleFilter.from_config(
@@ -340,47 +367,13 @@ def bench_pf(quick: bool) -> list[Record]:
             floorplan=floorplan,
             rng=np.random.default_rng(n),
         )
-        initial = pf.positions.copy()
-        uniform = np.full(n, -math.log(n))
-        times: dict[str, list[float]] = {"pf": [], "dense": []}
-        for r in range(repeats + 1):  # repeat 0 is the warm-up
-            steps = range(warmup) if r == 0 else range(warmup, warmup + n_steps)
-            pf.set_particles(initial)
-            rng = np.random.default_rng(r)
-            gc.collect()
-            for k in steps:
-                t0 = time.perf_counter()
-                pf.step(robots[k], readings, sensor, rng)
-                if r:
-                    times["pf"].append(time.perf_counter() - t0)
-            positions, log_w = initial.copy(), uniform.copy()
-            rng = np.random.default_rng(r)  # the same noise: both filters do the same work
-            gc.collect()
-            with use_backend("numpy"):  # the reference is numpy whatever the filter runs on
-                for k in steps:
-                    t0 = time.perf_counter()
-                    positions, log_w = dense_pf_step(
-                        positions, log_w, robots[k], readings, floorplan, sensor, pf.sigma, rng
-                    )
-                    if r:
-                        times["dense"].append(time.perf_counter() - t0)
+        times = _pf_step_times(pf, robots, sensor, warmup, repeats, n_steps)
         medians = {}
         for key, name in (("pf", "pf_step_us"), ("dense", "pf_step_dense_reference_us")):
             us = np.array(times[key]) * 1e6
             medians[key] = float(np.median(us))
-            out.append(
-                record(name, medians[key], "us", n_particles=n, n_robots=N_ROBOTS, stat="median")
-            )
-            out.append(
-                record(
-                    name,
-                    float(np.percentile(us, 95)),
-                    "us",
-                    n_particles=n,
-                    n_robots=N_ROBOTS,
-                    stat="p95",
-                )
-            )
+            for stat, value in (("median", medians[key]), ("p95", float(np.percentile(us, 95)))):
+                out.append(record(name, value, "us", n_particles=n, n_robots=N_ROBOTS, stat=stat))
         out.append(
             record(
                 "pf_step_over_dense",
@@ -391,6 +384,46 @@ def bench_pf(quick: bool) -> list[Record]:
             )
         )
     return out
+
+
+def _pf_step_times(
+    pf: ParticleFilter,
+    robots: FloatArray,
+    sensor: RFIDSensor,
+    warmup: int,
+    repeats: int,
+    n_steps: int,
+) -> dict[str, list[float]]:
+    """Seconds per step of ``pf`` and of the dense reference over the same robot positions,
+    readings (negative: what happens during search) and noise, ``repeats`` times after one
+    warm-up repeat; both start each repeat from ``pf``'s initial particles."""
+    floorplan = pf.floorplan
+    readings = np.zeros(N_ROBOTS, dtype=bool)
+    initial = pf.positions.copy()
+    uniform = np.full(pf.n_particles, -math.log(pf.n_particles))
+    times: dict[str, list[float]] = {"pf": [], "dense": []}
+    for r in range(repeats + 1):  # repeat 0 is the warm-up
+        steps = range(warmup) if r == 0 else range(warmup, warmup + n_steps)
+        pf.set_particles(initial)
+        rng = np.random.default_rng(r)
+        gc.collect()
+        for k in steps:
+            t0 = time.perf_counter()
+            pf.step(robots[k], readings, sensor, rng)
+            if r:
+                times["pf"].append(time.perf_counter() - t0)
+        positions, log_w = initial.copy(), uniform.copy()
+        rng = np.random.default_rng(r)  # the same noise: both filters do the same work
+        gc.collect()
+        with use_backend("numpy"):  # the reference is numpy whatever the filter runs on
+            for k in steps:
+                t0 = time.perf_counter()
+                positions, log_w = dense_pf_step(
+                    positions, log_w, robots[k], readings, floorplan, sensor, pf.sigma, rng
+                )
+                if r:
+                    times["dense"].append(time.perf_counter() - t0)
+    return times
 
 
 # ---------------------------------------------------------------------- memory

@@ -23,10 +23,7 @@ LONGER = {
         "sample_readings",
     },
     "baselines/_kernels/rrt.py": {"_choose_parent", "_rewire", "grow"},
-    # being split by issue 9 (RRT* as sample → nearest → steer → choose parent → rewire)
-    "baselines/rrt_star.py": {"plan"},
-    # the benchmark harness's suites (issue 9) and the numpy DWAA's Algorithm 1 (issue 10)
-    "acp_bench/suites.py": {"bench_env", "bench_pf"},
+    # the printed Algorithm 2's divide loop, kept whole to read beside the paper
     "baselines/allocation.py": {"_divide"},
 }
 
