@@ -271,6 +271,14 @@ class ScriptedPolicy:
         self.env.annotate(**kw)
 
 
+def _partition(
+    pf: ParticleFilter, pool: NDArray[np.intp], mine: IntArray
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """A division as the decentralised overlap compares it: the pool's positions (k, 2) [m]
+    and which of them the robot kept (k,) bool."""
+    return pf.positions[pool], np.isin(np.arange(len(pool)), mine)
+
+
 class EntropyPlannerPolicy(ScriptedPolicy):
     """The paper's planners: (allocated) particles → entropy fixed-depth RRT* → follow.
 
@@ -384,7 +392,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             pf, pool, mine = self._division(i)
             self._allocated_on[i] = pf
             self._subsets[i] = pool[mine]
-            self._partitions[i] = (pf.positions[pool], np.isin(np.arange(len(pool)), mine))
+            self._partitions[i] = _partition(pf, pool, mine)
 
     def _division(self, i: int) -> tuple[ParticleFilter, NDArray[np.intp], IntArray]:
         """Robot i's division now: the belief it allocates on, the pool it divides (indices
@@ -448,7 +456,7 @@ class EntropyPlannerPolicy(ScriptedPolicy):
                 now: dict[int, tuple[FloatArray, NDArray[np.bool_]]] = {}
                 for k in alive:
                     pf, pool, mine = self._division(k)
-                    now[k] = (pf.positions[pool], np.isin(np.arange(len(pool)), mine))
+                    now[k] = _partition(pf, pool, mine)
                 self._count_overlap(alive, now)
         return self._plan_path(i, positions)
 
