@@ -520,7 +520,18 @@ class EntropyPlannerPolicy(ScriptedPolicy):
             own_mass = [pf.accessible_mass() for pf in self.own_beliefs]
             out["own_belief_accessible_mass_min"] = float(min(own_mass))
             out["own_belief_accessible_mass_max"] = float(max(own_mass))
+            out.update(_own_clear_times(self.belief_source.clear_times))
         return out
+
+
+def _own_clear_times(times: list[float | None]) -> dict[str, float | None]:
+    """When the first and the last robot's own filter cleared (paper V-A's completion, "the
+    team ... confident", for robots without a common belief); ``None``: not in this episode."""
+    cleared = [t for t in times if t is not None]
+    return {
+        "own_belief_clear_time_s_first": min(cleared) if cleared else None,
+        "own_belief_clear_time_s_last": max(cleared) if len(cleared) == len(times) else None,
+    }
 
 
 def _check_planner_options(

@@ -189,6 +189,10 @@ class BeliefSource:
 
     def __init__(self, env: ACPParallelEnv) -> None:
         self.env = env
+        self.clear_times: list[float | None] = []
+        """For :attr:`own_filters`, per robot, the env time [s] its filter's accessible mass
+        first fell below ``episode.clear_threshold`` (the robot itself confident), ``None``
+        until then; empty for a source without filters of its own."""
 
     @property
     def own_filters(self) -> list[ParticleFilter]:
@@ -267,6 +271,7 @@ class OwnBeliefSource(BeliefSource):
             for r in self._rngs
         ]
         self._fresh = True
+        self.clear_times = [None] * env.n_robots
 
     def observe(self, infos: dict[str, dict[str, Any]]) -> None:
         if self._fresh:  # reset() takes no reading; the env's shared PF does not update either
@@ -277,6 +282,10 @@ class OwnBeliefSource(BeliefSource):
         for i, (pf, rng) in enumerate(zip(self._filters, self._rngs, strict=True)):
             reading = bool(infos.get(env.possible_agents[i], {}).get("reading", False))
             pf.step(positions[i : i + 1], np.array([reading]), env.sensor, rng)
+            if self.clear_times[i] is None and (
+                pf.accessible_mass() < env.config.episode.clear_threshold
+            ):
+                self.clear_times[i] = env.sim_time
 
     def planning_filter(self, i: int) -> ParticleFilter:
         return self._filters[i]

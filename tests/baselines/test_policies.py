@@ -667,3 +667,32 @@ def test_reachable_only_falls_back_to_every_particle_when_none_is_reachable() ->
     belief.set_particles(np.column_stack([np.linspace(20.5, 22.1, 50), np.zeros(50)]))
     _, positions, weights = policy._particles(0)
     assert len(positions) == 50 and weights.sum() == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("threshold", [0.979, 0.995])
+def test_nopf_nodwaa_reports_when_each_robot_itself_is_confident(threshold: float) -> None:
+    """Paper V-A's completion for robots without a common belief: when the first and the last
+    robot's own filter holds less than ``clear_threshold`` in reach, measured on the filters."""
+    env = _env(
+        **{"episode.mode": "track", "episode.max_time": 20.0},
+        **{"episode.clear_threshold": threshold},
+    )
+    policy = baselines.make_policy("nopf_nodwaa", env, **SMALL_TREE)
+    observations, infos = env.reset(seed=3)
+    policy.reset(seed=3)
+    expected: list[float | None] = [None] * env.unwrapped.n_robots
+    while env.agents:
+        actions = policy.act(observations, infos)  # the own filters take the last readings
+        for i, pf in enumerate(policy.own_beliefs):  # checked after each reading, not at reset
+            if expected[i] is None and env.unwrapped.steps and pf.accessible_mass() < threshold:
+                expected[i] = env.unwrapped.sim_time
+        observations, _, _, _, infos = env.step(actions)
+    metrics = policy.metrics()
+    cleared = [t for t in expected if t is not None]
+    assert cleared, "the test needs at least one robot confident within the episode"
+    assert metrics["own_belief_clear_time_s_first"] == min(cleared)
+    if len(cleared) == len(expected):
+        assert metrics["own_belief_clear_time_s_last"] == max(cleared)
+    else:
+        assert metrics["own_belief_clear_time_s_last"] is None
+    assert "own_belief_clear_time_s_first" not in baselines.make_policy("pf_dwaa", env).metrics()
