@@ -18,6 +18,6 @@ scenarios:
                       [6.0, 1.0], [-8.0, 1.0], [17.0, 1.0], [-18.0, 1.0]]
 methods:
   - {name: pf_dwaa, label: pf_dwaa_authors_alloc, horizon: 20, profile: authors, variant: authors}
-seeds: 5
+seeds: 20
 episode: {mode: clear, max_time: 600.0}
 traces: true

@@ -14,6 +14,6 @@ scenarios:
     overrides: {sensor.occlusion: false}
 methods:
   - {name: pf_dwaa, horizon: 20, profile: authors}
-seeds: 5
+seeds: 10
 episode: {mode: clear, max_time: 600.0}
 traces: true
