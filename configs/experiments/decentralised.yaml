@@ -6,7 +6,9 @@
 # columns, measured against the oracle on the map); pf_dwaa_agreed is the remedy: it divides the
 # filter state through the last 1 s grid step for which it holds every teammate's readings,
 # identical bit for bit on every robot that holds the same readings. reachable_only: see
-# two_rooms_methods.yaml (the printed DWAA never clears two_rooms).
+# two_rooms_methods.yaml (the fastest PF-DWAA variant there). hospital runs in its own mode,
+# find (time to the first true detection): its wards are all reachable and the child walks
+# between them, so its belief never leaves the reachable region and clear mode would never end.
 # Full budget (2 scenarios x 16 networks x 3 methods x 10 seeds = 960 episodes; hours):
 #   acp eval configs/experiments/decentralised.yaml --out runs/decentralised
 # The README's table comes from decentralised_quick.yaml (what this machine could run).
@@ -14,7 +16,7 @@ name: decentralised
 description: "decentralised beliefs: comm range x drop x latency, pf_dwaa (own / agreed) and pf_nodwaa"
 scenarios:
   - {name: two_rooms, overrides: {belief.mode: decentralised}}
-  - {name: hospital, overrides: {belief.mode: decentralised}}
+  - {name: hospital, overrides: {belief.mode: decentralised, episode.mode: find}}
 methods:
   - {name: pf_dwaa, label: pf_dwaa_own, horizon: 20, reachable_only: true}
   - {name: pf_dwaa, label: pf_dwaa_agreed, horizon: 20, reachable_only: true, allocate_on: agreed}
