@@ -8,8 +8,8 @@ noPF-noDWAA on past the shared filter's clearing (mode track, 1200 s) and record
 and the last robot's own filter cleared (``extra_metrics``). This script prints, seed by seed,
 that run beside PF-DWAA's completion from ``two_rooms_methods`` (clear mode), checks that the
 track run's shared clearing equals the clear-mode episode's completion (the same episodes up to
-there), and compares PF-DWAA with the first confident robot (Wilcoxon signed-rank, seeds where
-both happened).
+there), and compares PF-DWAA with the first confident robot seed by seed (a sign test: a robot
+not confident by the limit counts as slower than a PF-DWAA run that completed).
 
     python docs/reproduction/team_confident.py runs/two_rooms_team_confident/episodes.csv \
         runs/two_rooms_methods/episodes.csv
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> None:
         "| first robot's own filter clear [s] | last robot's [s] |"
     )
     print("|---|---|---|---|---|")
-    firsts, lasts, pairs = [], [], []
+    firsts, lasts, censored, faster = [], [], [], []
     for seed in sorted(track):
         row = track[seed]
         limit = float(row["sim_time_s"])  # the track run goes on to its time limit
@@ -85,8 +85,9 @@ def main(argv: list[str] | None = None) -> None:
         ours_text = _text(ours, 600) if seed in dwaa else "not run"
         if first is not None:
             firsts.append(first)
-            if ours is not None:
-                pairs.append(ours - first)
+        censored.append(limit if first is None else first)
+        if ours is not None:  # a first robot not confident by the limit is slower than ours
+            faster.append(first is None or ours < first)
         if last is not None:
             lasts.append(last)
         print(
@@ -96,14 +97,17 @@ def main(argv: list[str] | None = None) -> None:
     print()
     print(f"first robot confident: {len(firsts)}/{len(track)} seeds, {_mean(firsts)} s")
     print(f"every robot confident: {len(lasts)}/{len(track)} seeds, {_mean(lasts)} s")
-    if len(pairs) > 1:
-        from scipy.stats import wilcoxon
+    print(
+        f"first robot confident, mean over every seed, a seed without one counted at the limit "
+        f"(a lower bound): {np.mean(censored):.1f} s"
+    )
+    if faster:
+        from scipy.stats import binomtest
 
-        diff = np.array(pairs)
+        wins = int(sum(faster))
         print(
-            f"PF-DWAA - first confident robot on {len(diff)} seeds: PF-DWAA faster on "
-            f"{int((diff < 0).sum())}, median {np.median(diff):+.1f} s, "
-            f"Wilcoxon signed-rank p = {wilcoxon(diff).pvalue:.2g}"
+            f"PF-DWAA completed before noPF-noDWAA's first confident robot on {wins} of "
+            f"{len(faster)} seeds (sign test p = {binomtest(wins, len(faster)).pvalue:.2g})"
         )
 
 
