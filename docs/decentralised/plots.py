@@ -1,14 +1,20 @@
 """The decentralised-belief figures of the README from ``acp eval`` results folders (issue 15).
 
-    python docs/decentralised/plots.py runs/decentralised runs/failures docs/decentralised
+    python docs/decentralised/plots.py runs/decentralised [runs/decentralised_hospital ...] \
+        [--failures runs/failures] --out docs/decentralised
 
-Writes, into the last folder:
+The folders of the decentralised sweep, the failures run (optional) and the output folder.
+Writes, into the output folder, per scenario of the sweep:
 
-* ``completion_vs_range.png``: completion time [s] against ``comms.range``, one line per
-  method × (drop, latency); an episode that did not clear counts as the episode limit (the
-  value is then a lower bound), and each point is labelled with the cleared share k/n;
-* ``overlap_vs_range.png``: the share of the accessible map two robots claim at once
+* ``completion_vs_range_SCENARIO.png``: completion time [s] (clear mode: cleared; find mode:
+  the first true detection) against ``comms.range``, one line per method × (drop, latency); an
+  episode that did not complete counts as the episode limit (the value is then a lower bound),
+  and each point is labelled with the completed share k/n;
+* ``overlap_vs_range_SCENARIO.png``: the share of the accessible map two robots claim at once
   (``mean_overlap_map_share``, mean over a run's allocation rounds), same lines;
+
+and with ``--failures``:
+
 * ``completion_after_failure.png``: completion time per failure scenario (none, one, two
   robots failing at 60 s; shared and decentralised beliefs), bars with the cleared share.
 
@@ -17,11 +23,11 @@ Matplotlib's object API only; means over seeds, error bars ± one standard devia
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import math
 import statistics
-import sys
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -66,9 +72,15 @@ def sweep(rows: list[dict[str, Any]], metric: str, ylabel: str, out: Path, censo
     for r in rows:
         key = f"{r['method']}, drop {r['comms.drop']}, latency {r['comms.latency']} s"
         lines[key][r["comms.range"]].append(r)
+    # a colour per network (drop, latency), a line style per method
+    methods = sorted({str(r["method"]) for r in rows})
+    networks = sorted({(str(r["comms.drop"]), str(r["comms.latency"])) for r in rows})
     fig = Figure(figsize=(7.0, 3.6))
     ax = fig.add_subplot()
     for k, (name, points) in enumerate(sorted(lines.items())):
+        sample = next(iter(points.values()))[0]
+        colour = f"C{networks.index((str(sample['comms.drop']), str(sample['comms.latency'])))}"
+        style = ["-", "--", ":", "-."][methods.index(str(sample["method"])) % 4]
         xs, ys, es, labels = [], [], [], []
         for x, rng in enumerate(RANGES):
             group = points.get(rng, [])
@@ -84,13 +96,14 @@ def sweep(rows: list[dict[str, Any]], metric: str, ylabel: str, out: Path, censo
             es.append(sd)
             cleared = sum(number(r["completion_time_s"]) is not None for r in group)
             labels.append(f"{cleared}/{len(group)}")
-        style = "-" if "own" in name else "--"
-        line = ax.errorbar(xs, ys, yerr=es, fmt="o" + style, capsize=2, lw=1, ms=3, label=name)
+        line = ax.errorbar(
+            xs, ys, yerr=es, fmt="o", ls=style, color=colour, capsize=2, lw=1, ms=3, label=name
+        )
         if censor:
-            for x, y, text in zip(xs, ys, labels, strict=True):
+            for px, py, text in zip(xs, ys, labels, strict=True):
                 ax.annotate(
                     text,
-                    (x, y),
+                    (px, py),
                     fontsize=5,
                     color=line[0].get_color(),
                     xytext=(2, 2),
@@ -136,24 +149,35 @@ def failures(rows: list[dict[str, Any]], out: Path) -> None:
     fig.savefig(out, dpi=200)
 
 
-def main() -> None:
-    decentralised, failed, out = (Path(a) for a in sys.argv[1:4])
-    rows = rows_of(decentralised)
-    sweep(
-        rows,
-        "completion_time_s",
-        "completion time [s]\n(not cleared: the limit)",
-        out / "completion_vs_range.png",
-        censor=True,
-    )
-    sweep(
-        rows,
-        "mean_overlap_map_share",
-        "map claimed twice [share]",
-        out / "overlap_vs_range.png",
-        censor=False,
-    )
-    failures(rows_of(failed), out / "completion_after_failure.png")
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("sweeps", nargs="+", type=Path, help="results folders of the sweep")
+    parser.add_argument("--failures", type=Path, help="results folder of failures.yaml")
+    parser.add_argument("--out", type=Path, required=True, help="folder the figures go to")
+    args = parser.parse_args(argv)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    by_scenario: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for folder in args.sweeps:
+        for r in rows_of(folder):
+            by_scenario[r["scenario"]].append(r)
+    for scenario, rows in sorted(by_scenario.items()):
+        sweep(
+            rows,
+            "completion_time_s",
+            f"{scenario}: completion time [s]\n(not completed: the limit)",
+            out / f"completion_vs_range_{scenario}.png",
+            censor=True,
+        )
+        sweep(
+            rows,
+            "mean_overlap_map_share",
+            f"{scenario}: map claimed twice [share]",
+            out / f"overlap_vs_range_{scenario}.png",
+            censor=False,
+        )
+    if args.failures is not None:
+        failures(rows_of(args.failures), out / "completion_after_failure.png")
 
 
 if __name__ == "__main__":

@@ -1,9 +1,13 @@
-"""Print the README's decentralised-belief tables from an ``acp eval`` results folder.
+"""Print the README's decentralised-belief tables from ``acp eval`` results folders.
 
     python docs/decentralised/table.py runs/decentralised_quick runs/failures_quick
+    python docs/decentralised/table.py --pivot runs/decentralised runs/decentralised_hospital
 
-One row per scenario label x method x grid point: episodes, cleared, completion time (mean over
-the cleared ones), and the means of the network and overlap metrics (``extra_metrics``).
+One row per scenario label x method x grid point: episodes, done (cleared, or found in find
+mode), completion time (mean over the episodes that completed), and the means of the network and
+overlap metrics (``extra_metrics``). ``--pivot``: per scenario of all the folders, one row per
+method x drop x latency and one column per ``comms.range``, each cell "done/n, mean completion
+time [s], mean share of the map claimed twice" (the share where the method allocates).
 """
 
 from __future__ import annotations
@@ -39,17 +43,16 @@ def _mean(values: list[float | None], digits: int = 2) -> str:
     return f"{statistics.fmean(kept):.{digits}f}" if kept else "—"
 
 
-def table(folder: Path) -> str:
-    groups: dict[tuple[str, ...], list[dict[str, object]]] = defaultdict(list)
+def _rows(folder: Path) -> list[dict[str, object]]:
+    """The ok rows of the folder's experiment (rows of an earlier, larger run of the folder are
+    left out), ``extra_metrics`` merged in, with ``delivered_share`` of the messages sent."""
     with open(folder / "episodes.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    meta = folder / "meta.json"  # rows of an earlier, larger run of the folder are left out
+    meta = folder / "meta.json"
     wanted = set(json.loads(meta.read_text()).get("episode_ids", [])) if meta.exists() else set()
-    if wanted:
-        rows = [r for r in rows if r["episode_id"] in wanted]
-    grid = [c for c in rows[0] if c.startswith("comms.")] if rows else []
+    out: list[dict[str, object]] = []
     for row in rows:
-        if row["status"] != "ok":
+        if row["status"] != "ok" or (wanted and row["episode_id"] not in wanted):
             continue
         extra = json.loads(row["extra_metrics"] or "{}")
         merged: dict[str, object] = {**row, **extra}
@@ -57,9 +60,18 @@ def table(folder: Path) -> str:
         merged["delivered_share"] = (
             _number(extra.get("msgs_delivered")) / sent if sent else None  # type: ignore[operator]
         )
-        groups[(row["scenario"], row["method"], *(row[c] for c in grid))].append(merged)
+        out.append(merged)
+    return out
+
+
+def table(folder: Path) -> str:
+    groups: dict[tuple[str, ...], list[dict[str, object]]] = defaultdict(list)
+    rows = _rows(folder)
+    grid = [c for c in rows[0] if str(c).startswith("comms.")] if rows else []
+    for row in rows:
+        groups[(str(row["scenario"]), str(row["method"]), *(str(row[c]) for c in grid))].append(row)
     present = [(k, h) for k, h in COLUMNS if any(k in r for g in groups.values() for r in g)]
-    head = ["scenario", "method", *grid, "n", "cleared", "completion [s]", *(h for _, h in present)]
+    head = ["scenario", "method", *grid, "n", "done", "completion [s]", *(h for _, h in present)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for key, group in sorted(groups.items()):
         times = [_number(r["completion_time_s"]) for r in group]
@@ -71,6 +83,43 @@ def table(folder: Path) -> str:
     return "\n".join(lines)
 
 
+RANGES = ["inf", "10.0", "5.0", "2.0"]
+
+
+def pivot(folders: list[Path]) -> str:
+    """Per scenario: method x drop x latency against ``comms.range`` (see the module doc)."""
+    cells: dict[tuple[str, str, str, str], dict[str, list[dict[str, object]]]] = defaultdict(
+        lambda: defaultdict(list)
+    )
+    for folder in folders:
+        for r in _rows(folder):
+            key = (
+                str(r["scenario"]),
+                str(r["method"]),
+                str(r["comms.drop"]),
+                str(r["comms.latency"]),
+            )
+            cells[key][str(r["comms.range"])].append(r)
+    head = ["scenario", "method", "drop", "latency [s]", *(f"range {g}" for g in RANGES)]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for key, by_range in sorted(cells.items()):
+        row = list(key)
+        for g in RANGES:
+            group = by_range.get(g, [])
+            if not group:
+                row.append("—")
+                continue
+            times = [_number(r["completion_time_s"]) for r in group]
+            share = _mean([_number(r.get("mean_overlap_map_share")) for r in group])
+            text = f"{sum(t is not None for t in times)}/{len(group)}, {_mean(times, 0)} s"
+            row.append(text + (f", {share}" if share != "—" else ""))
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
 if __name__ == "__main__":
-    for arg in sys.argv[1:]:
-        print(f"{arg}:\n\n{table(Path(arg))}\n")
+    if sys.argv[1:2] == ["--pivot"]:
+        print(pivot([Path(a) for a in sys.argv[2:]]))
+    else:
+        for arg in sys.argv[1:]:
+            print(f"{arg}:\n\n{table(Path(arg))}\n")
