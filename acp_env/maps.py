@@ -120,6 +120,7 @@ class FloorPlan:
         self._free_room = np.array(
             list(range(len(self.rooms))) + [-1] * len(self.doors), dtype=np.int64
         )
+        self._area_cdfs: dict[bool, tuple[IntArray, FloatArray]] = {}  # see _area_cdf
 
         xs = [w.x0 for w in self.walls] + [r.x0 - t for r in self.rooms]
         xe = [w.x1 for w in self.walls] + [r.x1 + t for r in self.rooms]
@@ -450,18 +451,40 @@ class FloorPlan:
         rng: np.random.Generator,
         accessible_only: bool = False,
     ) -> FloatArray:
-        """(n, 2) points uniform over free space (or the accessible part) [m]."""
-        sel = self._free_accessible if accessible_only else np.ones(len(self.free_rects), bool)
-        idx = np.flatnonzero(sel)
-        b = self._free_bounds[idx]
-        areas = (b[:, 1] - b[:, 0]) * (b[:, 3] - b[:, 2])
-        pick = idx[rng.choice(len(idx), size=n, p=areas / areas.sum())]
-        bb = self._free_bounds[pick]
-        u = rng.random((n, 2))
+        """(n, 2) points uniform over free space (or the accessible part) [m].
+
+        Draws ``rng.random(3 n)``: what ``rng.choice(K, n, p=areas)`` (the rectangle of each
+        point) followed by ``rng.random((n, 2))`` (its place in the rectangle) draw, in one call.
+        """
+        u = rng.random(3 * n)
+        return self.free_points(u[:n], u[n:].reshape(n, 2), accessible_only)
+
+    def free_points(
+        self, picks: FloatArray, offsets: FloatArray, accessible_only: bool = False
+    ) -> FloatArray:
+        """(n, 2) points [m] of free space (or its accessible part) from uniforms in [0, 1):
+        ``picks`` (n,) chooses each point's rectangle with probability proportional to its
+        area (as ``Generator.choice`` does with ``p``), ``offsets`` (n, 2) its place in it."""
+        idx, cumulative = self._area_cdf(accessible_only)
+        bb = self._free_bounds[idx[cumulative.searchsorted(picks, side="right")]]
         return np.stack(
             [
-                bb[:, 0] + u[:, 0] * (bb[:, 1] - bb[:, 0]),
-                bb[:, 2] + u[:, 1] * (bb[:, 3] - bb[:, 2]),
+                bb[:, 0] + offsets[:, 0] * (bb[:, 1] - bb[:, 0]),
+                bb[:, 2] + offsets[:, 1] * (bb[:, 3] - bb[:, 2]),
             ],
             axis=1,
         )
+
+    def _area_cdf(self, accessible_only: bool) -> tuple[IntArray, FloatArray]:
+        """The free rectangles :meth:`free_points` draws from and their cumulative area shares,
+        normalised as ``Generator.choice`` normalises ``p`` (computed once per floor plan)."""
+        cached = self._area_cdfs.get(accessible_only)
+        if cached is None:
+            sel = self._free_accessible if accessible_only else np.ones(len(self.free_rects), bool)
+            idx = np.flatnonzero(sel)
+            b = self._free_bounds[idx]
+            areas = (b[:, 1] - b[:, 0]) * (b[:, 3] - b[:, 2])
+            cumulative = (areas / areas.sum()).cumsum()
+            cumulative /= cumulative[-1]
+            cached = self._area_cdfs[accessible_only] = (idx, cumulative)
+        return cached

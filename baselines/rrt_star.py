@@ -274,20 +274,38 @@ def sample_points(
     particle_probabilities: FloatArray,
     bias: float,
     jitter: float,
+    particle_cdf: FloatArray | None = None,
 ) -> FloatArray:
     """(n, 2) [m] samples: uniform in the accessible region, a fraction ``bias`` near particles.
 
     A biased sample is a particle picked with ``particle_probabilities`` (M,) (summing to 1)
     plus N(0, ``jitter``²) per axis; it may land in a wall: it only gives a direction to steer.
+    ``particle_cdf`` (M,), if given, is :func:`_choice_cdf` of the probabilities (computed once
+    per plan by the caller).
+
+    Two generator calls: ``rng.random(5 n)`` holds, in order, the bias coin of each sample, the
+    two uniform draws of :meth:`FloorPlan.sample_free` and the particle pick (what ``choice``
+    with ``p`` draws), then ``rng.standard_normal((n, 2))`` the offsets (``normal(0, jitter)``
+    is ``jitter · standard_normal``); without particles or bias only ``rng.random(4 n)``.
     """
-    u = rng.random(n)
-    points = floorplan.sample_free(n, rng, accessible_only=True)
-    if len(particle_positions) and bias > 0:
-        picks = rng.choice(len(particle_positions), size=n, p=particle_probabilities)
-        offsets = rng.normal(0.0, jitter, size=(n, 2))
-        biased = u < bias
+    biased_draws = len(particle_positions) > 0 and bias > 0
+    u = rng.random((5 if biased_draws else 4) * n)
+    points = floorplan.free_points(u[n : 2 * n], u[2 * n : 4 * n].reshape(n, 2), True)
+    if biased_draws:
+        cdf = _choice_cdf(particle_probabilities) if particle_cdf is None else particle_cdf
+        picks = cdf.searchsorted(u[4 * n :], side="right")
+        offsets = rng.standard_normal((n, 2)) * jitter
+        biased = u[:n] < bias
         points[biased] = particle_positions[picks[biased]] + offsets[biased]
     return points
+
+
+def _choice_cdf(probabilities: FloatArray) -> FloatArray:
+    """(M,) the cumulative sum of ``probabilities`` (M,) normalised to end at 1, as
+    ``Generator.choice(M, p=probabilities)`` searches it with its uniform draws."""
+    cdf = np.cumsum(probabilities)
+    cdf /= cdf[-1]
+    return cdf
 
 
 def nearest(nodes: FloatArray, point: FloatArray, expandable: BoolArray) -> int:
@@ -573,6 +591,7 @@ class _Particles(NamedTuple):
 
     positions: FloatArray  # (M, 2) [m]
     probabilities: FloatArray  # (M,) summing to 1 (empty without mass)
+    cdf: FloatArray  # (M,) _choice_cdf(probabilities): how the samples pick particles
     b0: float  # −(Shannon entropy of the probabilities) [nats]
     const: float  # eq. 2 term per node [nats], log(2πeσ²); 0 without mass
     mean_xy: FloatArray | None  # weighted mean [m]; None without mass
@@ -581,13 +600,13 @@ class _Particles(NamedTuple):
 def _particles(pos: FloatArray, w: FloatArray, sigma: float) -> _Particles:
     total = float(w.sum())
     if not total > 0:
-        return _Particles(np.zeros((0, 2)), np.zeros(0), 0.0, 0.0, None)
+        return _Particles(np.zeros((0, 2)), np.zeros(0), np.zeros(0), 0.0, 0.0, None)
     positive = w > 0
     p_all = w[positive] / total
     pos_all = pos[positive]
     b0 = float(np.dot(p_all, np.log(p_all)))
     const = math.log(2.0 * math.pi * math.e * sigma**2)
-    return _Particles(pos_all, p_all, b0, const, p_all @ pos_all)
+    return _Particles(pos_all, p_all, _choice_cdf(p_all), b0, const, p_all @ pos_all)
 
 
 class _Problem(NamedTuple):
@@ -641,6 +660,7 @@ def _draw_samples(problem: _Problem, rng: np.random.Generator) -> FloatArray:
         parts.probabilities,
         config.particle_bias,
         config.particle_jitter,
+        parts.cdf,
     )
 
 

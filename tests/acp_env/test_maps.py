@@ -252,6 +252,26 @@ def test_sample_free_is_uniform_over_free_space(
     )
 
 
+@pytest.mark.parametrize("accessible_only", [False, True])
+@pytest.mark.parametrize("n", [0, 1, 64, 1000])
+def test_sample_free_draws_what_choice_then_random_draw(
+    small_floorplan: FloorPlan, accessible_only: bool, n: int
+) -> None:
+    fp = small_floorplan
+    sel = fp._free_accessible if accessible_only else np.ones(len(fp.free_rects), bool)
+    idx = np.flatnonzero(sel)
+    b = fp._free_bounds[idx]
+    areas = (b[:, 1] - b[:, 0]) * (b[:, 3] - b[:, 2])
+    for seed in range(20):
+        old, new = np.random.default_rng(seed), np.random.default_rng(seed)
+        bb = fp._free_bounds[idx[old.choice(len(idx), size=n, p=areas / areas.sum())]]
+        u = old.random((n, 2))
+        x = bb[:, 0] + u[:, 0] * (bb[:, 1] - bb[:, 0])
+        expected = np.stack([x, bb[:, 2] + u[:, 1] * (bb[:, 3] - bb[:, 2])], axis=1)
+        np.testing.assert_array_equal(fp.sample_free(n, new, accessible_only), expected)
+        assert new.random() == old.random()
+
+
 def _rooms_apart(gap: float) -> dict[str, Any]:
     return {
         "rooms": [

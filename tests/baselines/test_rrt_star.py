@@ -29,6 +29,7 @@ from baselines.rrt_star import (
     plan,
     point_clearance,
     predicted_entropy,
+    sample_points,
     steer,
 )
 
@@ -121,6 +122,47 @@ def from_scratch(
 
 
 # ---------------------------------------------------------------------------- helpers
+
+
+def sample_points_with_choice(
+    floorplan: FloorPlan,
+    n: int,
+    rng: np.random.Generator,
+    positions: FloatArray,
+    probabilities: FloatArray,
+    bias: float,
+    jitter: float,
+) -> FloatArray:
+    """The samples as first written: one generator call per quantity, ``choice`` with ``p``."""
+    u = rng.random(n)
+    points = floorplan.sample_free(n, rng, accessible_only=True)
+    if len(positions) and bias > 0:
+        picks = rng.choice(len(positions), size=n, p=probabilities)
+        offsets = rng.normal(0.0, jitter, size=(n, 2))
+        biased = u < bias
+        points[biased] = positions[picks[biased]] + offsets[biased]
+    return points
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(0, 130),
+    n_particles=st.sampled_from([0, 1, 5, 300]),
+    bias=st.sampled_from([0.0, 0.3, 1.0]),
+)
+def test_sample_points_draw_what_one_call_per_quantity_draws(
+    floorplan: FloorPlan, seed: int, n: int, n_particles: int, bias: float
+) -> None:
+    data = np.random.default_rng(seed + 1)
+    positions = uniform_large_room(data, n_particles)
+    weights = data.random(n_particles) ** 4
+    probabilities = weights / weights.sum() if n_particles else weights
+    old, new = np.random.default_rng(seed), np.random.default_rng(seed)
+    expected = sample_points_with_choice(floorplan, n, old, positions, probabilities, bias, 0.2)
+    got = sample_points(floorplan, n, new, positions, probabilities, bias, 0.2)
+    np.testing.assert_array_equal(got, expected)
+    assert new.random() == old.random()  # the same number of draws
 
 
 def test_steer_clips_to_step_and_keeps_direction() -> None:
