@@ -59,13 +59,13 @@ class BeliefSummary:
     after the filters ran (:meth:`ACPParallelEnv._summarise`).
 
     ``accessible_mass`` and ``entropy`` [nats] are the shared (oracle) filter's; ``robot_mass``
-    and ``robot_entropy`` (m,) each robot's own belief's (the shared values in shared mode).
+    and ``robot_entropy`` (m floats) each robot's own belief's (the shared values in shared mode).
     """
 
     accessible_mass: float
     entropy: float
-    robot_mass: NDArray[np.float64]
-    robot_entropy: NDArray[np.float64]
+    robot_mass: tuple[float, ...]
+    robot_entropy: tuple[float, ...]
 
 
 class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
@@ -155,6 +155,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     }
 
     _summary: BeliefSummary  # this step's belief summaries (set by reset and step)
+    _collisions: list[int]  # the episode's robot-robot and robot-wall contact events
+    _wall_time: float  # [s] spent in step() this episode
 
     def __init__(self, config: ScenarioConfig, render_mode: str | None = None) -> None:
         modes = list(self.metadata["render_modes"])  # type: ignore[call-overload]
@@ -207,12 +209,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self._reset_state(self._rng)
         self.agents = list(self.possible_agents)
         obs = self._observe()
-        infos = {
-            a: self._agent_info(
-                i, np.zeros(self.n_robots, np.int64), np.zeros(self.n_robots, np.int64)
-            )
-            for i, a in enumerate(self.agents)
-        }
+        no_contacts = [0] * self.n_robots
+        infos = self._infos(no_contacts, no_contacts)
         if self.render_mode == "human":
             self.render()
         return obs, infos
@@ -240,26 +238,33 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         # the template: the belief summaries once, then pure functions of them
         before = self._summary
         self._summary = self._summarise()
-        reward = self._reward(before, self._summary, rr, rw)
+        robot_robot, robot_wall = rr.tolist(), rw.tolist()
+        contacts = sum(robot_robot) // 2, sum(robot_wall)  # events: a pair's counts once
+        reward = self._reward(before, self._summary, contacts)
         terminated = self._is_terminated(self._summary)
         self._record_completions(self._summary, terminated)
         truncated = not terminated and self.steps >= self.max_steps
-        ended = terminated or truncated or not self.alive.any()
+        # the team can only be lost at a step where robots fail
+        ended = terminated or truncated or (failed is not None and not self.alive.any())
         self._track()
-        self._collisions += np.array([rr.sum() // 2, rw.sum()])
+        self._collisions = [self._collisions[0] + contacts[0], self._collisions[1] + contacts[1]]
         self._wall_time += time.perf_counter() - t0
         obs = self._observe()
-        infos = {a: self._agent_info(self._index[a], rr, rw) for a in self.agents}
+        infos = self._infos(robot_robot, robot_wall)
         if ended:
             self.last_episode_metrics = self.episode_metrics()
         agents = self.agents
-        rewards = {a: float(reward[self._index[a]]) for a in agents}
-        terminations = {a: terminated or bool(failed[self._index[a]]) for a in agents}
+        index = self._index
+        rewards = {a: reward[index[a]] for a in agents}
+        if failed is None:
+            terminations = dict.fromkeys(agents, terminated)
+        else:
+            terminations = {a: terminated or bool(failed[index[a]]) for a in agents}
         truncations = dict.fromkeys(agents, truncated)
         if ended:
             self.agents = []
-        elif failed.any():
-            self.agents = [a for a in agents if self.alive[self._index[a]]]
+        elif failed is not None:
+            self.agents = [a for a in agents if self.alive[index[a]]]
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terminations, truncations, infos
@@ -377,7 +382,7 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self.steps = 0
         self._readings = np.zeros(self.n_robots, dtype=bool)
         self._detections = np.zeros(self.n_robots, dtype=bool)
-        self._collisions = np.zeros(2, dtype=np.int64)  # robot-robot, robot-wall events
+        self._collisions = [0, 0]
         self._first_detection: float | None = None
         self._completion: float | None = None
         self._tracking_errors: list[float] = []
@@ -462,16 +467,18 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             v[self._index[agent]] = a
         return v
 
-    def _fail_robots(self, velocities: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """Robots failing at this step (m,) bool; failed robots brake (zero velocity)."""
+    def _fail_robots(self, velocities: NDArray[np.float64]) -> NDArray[np.bool_] | None:
+        """Robots failing at this step (m,) bool, None if none does; every failed robot (this
+        step's and earlier ones) brakes: its entry of ``velocities`` is set to zero."""
         if not self._failures.active:
-            return np.zeros(self.n_robots, dtype=bool)
+            return None
         failed = self._failures.due(self.sim_time, self.alive, self._rng)
-        if failed.any() and self._first_failure is None:
+        any_failed = bool(failed.any())
+        if any_failed and self._first_failure is None:
             self._first_failure = self.sim_time
         self.alive &= ~failed
         velocities[~self.alive] = 0.0
-        return failed
+        return failed if any_failed else None
 
     def _sense(self) -> None:
         # one draw per robot, in robot order: the same stream as a sensor.sample call per robot
@@ -489,35 +496,36 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         mass = self.belief.accessible_mass()
         entropy = self.belief.spatial_entropy(cell)
         if self._beliefs.shared:
-            robot_mass = np.full(self.n_robots, mass)
-            robot_entropy = np.full(self.n_robots, entropy)
-        else:
-            same = zip(self._beliefs.same_as_oracle(), self.beliefs, strict=True)
-            robot_mass, robot_entropy = np.array(  # a filter known to be the oracle's: its values
-                [
-                    (mass, entropy) if s else (pf.accessible_mass(), pf.spatial_entropy(cell))
-                    for s, pf in same
-                ]
-            ).T
+            return BeliefSummary(mass, entropy, (mass,) * self.n_robots, (entropy,) * self.n_robots)
+        same = zip(self._beliefs.same_as_oracle(), self.beliefs, strict=True)
+        robot_mass, robot_entropy = zip(  # a filter known to be the oracle's: its values
+            *[
+                (mass, entropy) if s else (pf.accessible_mass(), pf.spatial_entropy(cell))
+                for s, pf in same
+            ],
+            strict=True,
+        )
         return BeliefSummary(mass, entropy, robot_mass, robot_entropy)
 
     def _reward(
-        self,
-        before: BeliefSummary,
-        now: BeliefSummary,
-        rr: NDArray[np.int64],
-        rw: NDArray[np.int64],
-    ) -> NDArray[np.float64]:
-        """(m,) rewards of the step from ``before`` to ``now``: the belief terms from each
-        robot's own belief, the rest the team's."""
+        self, before: BeliefSummary, now: BeliefSummary, contacts: tuple[int, int]
+    ) -> list[float]:
+        """m rewards of the step from ``before`` to ``now``: the belief terms from each
+        robot's own belief, the rest (``contacts``: robot-robot, robot-wall events) the team's."""
         w = self.config.reward
-        return (
-            w.entropy * (before.robot_entropy - now.robot_entropy)
-            + w.accessible_mass * (before.robot_mass - now.robot_mass)
-            + w.detection * float(self._detections.sum())
-            - w.collision * float(rr.sum() // 2 + rw.sum())
-            - w.time * self.dt
-        )
+        found = w.detection * float(self._detections.sum())
+        hit = w.collision * float(contacts[0] + contacts[1])
+        waited = w.time * self.dt
+        return [
+            w.entropy * (h0 - h1) + w.accessible_mass * (m0 - m1) + found - hit - waited
+            for h0, h1, m0, m1 in zip(
+                before.robot_entropy,
+                now.robot_entropy,
+                before.robot_mass,
+                now.robot_mass,
+                strict=True,
+            )
+        ]
 
     def _is_terminated(self, now: BeliefSummary) -> bool:
         """Whether the episode's task is done: the accessible region cleared (``clear``), a
@@ -534,9 +542,12 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         cleared), the first time each happens."""
         if terminated and self._completion is None:
             self._completion = self.sim_time
-        cleared = (now.robot_mass < self.config.episode.clear_threshold) & self.alive
-        for i in np.flatnonzero(cleared):
-            if self._robot_completion[i] is None:
+        threshold = self.config.episode.clear_threshold
+        if min(now.robot_mass) >= threshold:
+            return
+        alive = self.alive.tolist()
+        for i, mass in enumerate(now.robot_mass):
+            if mass < threshold and alive[i] and self._robot_completion[i] is None:
                 self._robot_completion[i] = self.sim_time
 
     def _track(self) -> None:
@@ -546,7 +557,7 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             )
 
     def _observe(self) -> dict[AgentID, ObsType]:
-        obs, self._shared_raster = self._obs_builder.build(
+        obs, self._shared_raster, states = self._obs_builder.build(
             self.world.positions,
             self.world.velocities,
             self.world.headings,
@@ -560,21 +571,27 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
             for o, pf, s in zip(obs, self.beliefs, same, strict=True):
                 if not s:
                     o["belief"][0] = self._obs_builder.density(pf.positions, pf.weights)
-        self._state_vectors = np.stack([o["state"] for o in obs])
+        self._state_vectors = states.copy()  # the observations' rows may be changed by users
         self._global_state = None  # built on demand by state()
         return {a: obs[self._index[a]] for a in self.agents}
 
-    def _agent_info(self, i: int, rr: NDArray[np.int64], rw: NDArray[np.int64]) -> dict[str, Any]:
-        """Robot i's info: the same keys at every step, each a bool, an int or a float."""
+    def _infos(self, rr: list[int], rw: list[int]) -> dict[AgentID, dict[str, Any]]:
+        """Every live robot's info from this step's contact events per robot ``rr`` and ``rw``:
+        the same keys at every step, each a bool, an int or a float."""
+        readings, detections = self._readings.tolist(), self._detections.tolist()
+        summary, filters = self._summary, self.beliefs
         return {
-            "reading": bool(self._readings[i]),
-            "detected": bool(self._detections[i]),
-            "collisions_robot_robot": int(rr[i]),
-            "collisions_robot_wall": int(rw[i]),
-            "entropy": float(self._summary.robot_entropy[i]),
-            "accessible_mass": float(self._summary.robot_mass[i]),
-            "pf_collapse": PF_COLLAPSE[self.beliefs[i].last_collapse],
-            **self._beliefs.agent_info(i),
+            a: {
+                "reading": readings[i],
+                "detected": detections[i],
+                "collisions_robot_robot": rr[i],
+                "collisions_robot_wall": rw[i],
+                "entropy": summary.robot_entropy[i],
+                "accessible_mass": summary.robot_mass[i],
+                "pf_collapse": PF_COLLAPSE[filters[i].last_collapse],
+                **self._beliefs.agent_info(i),
+            }
+            for a, i in ((a, self._index[a]) for a in self.agents)
         }
 
     def episode_metrics(self) -> dict[str, Any]:
@@ -586,8 +603,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         return {
             "completion_time_s": self._completion,
             "first_detection_time_s": self._first_detection,
-            "collisions_robot_robot": int(self._collisions[0]),
-            "collisions_robot_wall": int(self._collisions[1]),
+            "collisions_robot_robot": self._collisions[0],
+            "collisions_robot_wall": self._collisions[1],
             "steps": self.steps,
             "sim_time_s": self.sim_time,
             "final_entropy": self._summary.entropy,

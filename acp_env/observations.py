@@ -125,11 +125,12 @@ class ObservationBuilder:
         time_frac: float,
         particle_positions: NDArray[np.float64],
         particle_weights: NDArray[np.float64],
-    ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32]]:
-        """Every robot's observation, and the (3, H, W) shared raster ``state()`` is built from.
+    ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32], NDArray[np.float32]]:
+        """Every robot's observation, the (3, H, W) shared raster and the (m, 8) state vectors
+        (``obs[i]["state"]`` are views of its rows) that ``state()`` is built from.
 
         The shared raster holds density, obstacles and all robots; pass it with the state
-        vectors (``obs[i]["state"]``) to :meth:`global_state` when a state is asked for.
+        vectors to :meth:`global_state` when a state is asked for.
         """
         kernels = env_kernels()
         if kernels is not None:
@@ -157,7 +158,7 @@ class ObservationBuilder:
             raster[2, r, c] = 1.0 if counts[cell] > 1 else 0.0  # others sharing my cell stay
             raster[3, r, c] = 1.0
             obs.append({"belief": raster, "state": states[i]})
-        return obs, base[:3]
+        return obs, base[:3], states
 
     def _build_compiled(
         self,
@@ -169,7 +170,7 @@ class ObservationBuilder:
         time_frac: float,
         particle_positions: NDArray[np.float64],
         particle_weights: NDArray[np.float64],
-    ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32]]:
+    ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32], NDArray[np.float32]]:
         """:meth:`build` in one compiled kernel (the same values; numpy's cos and sin)."""
         rasters, shared, states = kernels.observations(
             particle_positions,
@@ -188,7 +189,8 @@ class ObservationBuilder:
             float(self.floorplan.origin[1]),
             1.0 / self.cell,
         )
-        return [{"belief": rasters[i], "state": states[i]} for i in range(len(states))], shared
+        obs = [{"belief": rasters[i], "state": states[i]} for i in range(len(states))]
+        return obs, shared, states
 
     def global_state(
         self,

@@ -18,6 +18,11 @@ it; positions are never clipped back.
 
 Contact events (begin of contact) are counted per robot: robot–robot and robot–wall (walls and
 the robot-only barriers at the doors of inaccessible rooms).
+
+Speed. Each step reads and writes the bodies and steps the space through chipmunk's C functions
+(pymunk's own ``pymunk._chipmunk.lib``, the calls its properties and ``Space.step`` make): the
+properties build a ``Vec2d`` per read and ``Space.step`` manages deferred additions, removals and
+post-step callbacks this world never uses, which together cost more than the physics.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import math
 import numpy as np
 import pymunk
 from numpy.typing import NDArray
+from pymunk._chipmunk import lib as chipmunk
 
 from acp_env.config import MAX_SUBSTEPS, RobotsConfig, physics_substeps
 from acp_env.maps import FloorPlan, Rect
@@ -131,6 +137,7 @@ class World:
             space.add(body, shape, control, pivot, gear)
             self.bodies.append(body)
             self.controls.append(control)
+        self._rect_accessible = floorplan._free_accessible.tolist()  # per free rectangle
         self.robot_robot_events = np.zeros(self.n_robots, dtype=np.int64)
         self.robot_wall_events = np.zeros(self.n_robots, dtype=np.int64)
         space.on_collision(ROBOT, ROBOT, begin=_on_robot_robot, data=self)
@@ -142,25 +149,30 @@ class World:
 
     def _read_bodies(self) -> None:
         """Positions, velocities and headings of every body, read in one pass (one array)."""
-        state = np.array(
-            [(*b.position, *b.velocity, b.angle) for b in self.bodies], dtype=np.float64
-        ).reshape(-1, 5)
+        rows = []
+        for body in self.bodies:
+            handle = body._body
+            p, v = chipmunk.cpBodyGetPosition(handle), chipmunk.cpBodyGetVelocity(handle)
+            rows.append((p.x, p.y, v.x, v.y, chipmunk.cpBodyGetAngle(handle)))
+        state = np.array(rows, dtype=np.float64).reshape(-1, 5)
         self.positions = state[:, 0:2].copy()
         self.velocities = state[:, 2:4].copy()
         self.headings = state[:, 4].copy()
 
     def _check_inside(self) -> None:
         """Raise :class:`PhysicsError` if a robot's centre is outside the accessible region."""
-        out = ~self.floorplan.is_accessible(self.positions)
-        if out.any():
-            i = int(np.flatnonzero(out)[0])
-            x, y = self.positions[i]
-            raise PhysicsError(
-                f"robot_{i} left the accessible region: it is at ({x:.3f}, {y:.3f}) m after "
-                f"{self.substeps} physics sub-steps of {self.dt / self.substeps:.3g} s "
-                f"(max_speed {self.max_speed} m/s, radius {self.radius} m); please report "
-                "this scenario"
-            )
+        rects = self.floorplan.free_rect_index(self.positions).tolist()
+        accessible = self._rect_accessible
+        if all(k >= 0 and accessible[k] for k in rects):
+            return
+        i = next(i for i, k in enumerate(rects) if k < 0 or not accessible[k])
+        x, y = self.positions[i]
+        raise PhysicsError(
+            f"robot_{i} left the accessible region: it is at ({x:.3f}, {y:.3f}) m after "
+            f"{self.substeps} physics sub-steps of {self.dt / self.substeps:.3g} s "
+            f"(max_speed {self.max_speed} m/s, radius {self.radius} m); please report "
+            "this scenario"
+        )
 
     def step(self, velocities: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Drive every robot at ``velocities`` (m, 2) [m/s] for one env step.
@@ -171,17 +183,18 @@ class World:
         self.robot_wall_events[:] = 0
         commands = np.asarray(velocities, dtype=np.float64).tolist()  # Python floats: fast
         for control, body, (vx, vy) in zip(self.controls, self.bodies, commands, strict=True):
-            control.velocity = (vx, vy)
+            handle = control._body
+            chipmunk.cpBodySetVelocity(handle, (vx, vy))
+            angle = chipmunk.cpBodyGetAngle(body._body)
             if vx * vx + vy * vy > 1e-6:
                 # turn the short way: the gear joint drives body.angle to control.angle
                 target = math.atan2(vy, vx)
-                delta = (target - body.angle + math.pi) % (2.0 * math.pi) - math.pi
-                control.angle = body.angle + delta
-            else:
-                control.angle = body.angle
+                angle += (target - angle + math.pi) % (2.0 * math.pi) - math.pi
+            chipmunk.cpBodySetAngle(handle, angle)
         h = self.dt / self.substeps
+        space = self.space._space
         for _ in range(self.substeps):
-            self.space.step(h)
+            chipmunk.cpSpaceStep(space, h)
         self._read_bodies()
         self._check_inside()
         return self.robot_robot_events.copy(), self.robot_wall_events.copy()
