@@ -21,13 +21,13 @@ the nearest place robots cannot be, [m]).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from acp_env.backend import env_kernels
 from acp_env.config import MapConfig, ScenarioError
@@ -269,22 +269,34 @@ class FloorPlan:
         return label
 
     def _build_region_rasters(self) -> None:
-        """``valid``, ``accessible`` (rows, cols) bool and ``clearance`` (rows, cols) float32
-        [m] at the cell centres, and the valid and accessible areas [m²]."""
+        """``valid``, ``accessible`` (rows, cols) bool at the cell centres, and the valid and
+        accessible areas [m²] (``clearance`` waits for its first use)."""
         rows, cols = self.shape
         centres = self.cell_centers().reshape(-1, 2)
         self.valid = self.is_valid(centres).reshape(rows, cols)
         self.accessible = self.is_accessible(centres).reshape(rows, cols)
-        self.clearance = (ndimage.distance_transform_edt(self.accessible) * self.cell_size).astype(
-            np.float32
-        )
         # one floor plan is shared by every env on the same map: its rasters are read-only
-        for raster in (self.valid, self.accessible, self.clearance, self._free_accessible):
+        for raster in (self.valid, self.accessible, self._free_accessible):
             raster.flags.writeable = False
         self.accessible_area = float(
             sum(r.area for r, ok in zip(self.free_rects, self._free_accessible, strict=True) if ok)
         )
         self.valid_area = float(sum(r.area for r in self.free_rects))
+
+    @functools.cached_property
+    def clearance(self) -> NDArray[np.float32]:
+        """(rows, cols) float32 [m], read-only: the distance from each cell centre to the
+        nearest cell centre robots cannot be at (scipy's exact Euclidean distance transform).
+
+        Computed on first use (the planners'), so that the env alone never imports
+        ``scipy.ndimage`` (~0.4 s).
+        """
+        from scipy import ndimage
+
+        edt = ndimage.distance_transform_edt(self.accessible)
+        clearance: NDArray[np.float32] = (edt * self.cell_size).astype(np.float32)
+        clearance.flags.writeable = False
+        return clearance
 
     BLOCK = 8  # raster cells per side of a block of the kernels' two-level label lookup
 

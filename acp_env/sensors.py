@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import erfc
 
 from acp_env.backend import env_kernels
 from acp_env.config import SensorConfig
@@ -39,6 +38,15 @@ _NO_GEOMETRY: tuple[Any, ...] = (
     1,
     1,
 )
+
+
+def erfc(x: FloatArray) -> FloatArray:
+    """``scipy.special.erfc`` (imported on first use: the numba backend's kernels carry their
+    own port of it, so the env never imports ``scipy.special``, ~0.3 s)."""
+    from scipy.special import erfc as scipy_erfc
+
+    result: FloatArray = scipy_erfc(x)
+    return result
 
 
 class RFIDSensor:
