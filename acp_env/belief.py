@@ -342,9 +342,10 @@ class ParticleFilter:
         sensor: RFIDSensor,
         rng: np.random.Generator,
     ) -> None:
-        """:meth:`step` in two fused kernels (predict + in-range pairs, posterior + its max);
-        numpy's ``log``/``exp`` between them, the collapse recovery in Python. The same draws
-        from ``rng`` in the same order, the same results."""
+        """:meth:`step` in three fused kernels (predict + in-range pairs, posterior + its max,
+        normalisation + resampling); numpy's ``log``/``exp`` between them, the collapse recovery
+        and the ``ess`` resampling rule in Python. The same draws from ``rng`` in the same order,
+        the same results."""
         xy = np.ascontiguousarray(robot_xy, dtype=np.float64).reshape(-1, 2)
         z = np.ascontiguousarray(readings, dtype=np.bool_).reshape(-1)
         if len(xy) != len(z):
@@ -377,6 +378,12 @@ class ParticleFilter:
         finite, shifted = kernels.pf_posterior(
             self._log_weights, robot, point, values, z, sensor.fp, sensor._log_rest
         )
+        if finite and self.resample_mode == "always":  # the weights are only resampled
+            self.positions, self._rects = kernels.pf_normalise_resample(
+                self.positions, self._rects, np.exp(shifted), rng.random()
+            )
+            self._store_uniform()
+            return
         if finite:
             self._normalise_shifted(shifted)
         else:

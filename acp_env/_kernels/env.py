@@ -684,6 +684,22 @@ def pf_resample(
     return new_positions, new_rects
 
 
+@kernel
+def pf_normalise_resample(
+    positions: np.ndarray, rects: np.ndarray, exp_shifted: np.ndarray, u: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``ParticleFilter._normalise_shifted`` then :func:`pf_resample`, given
+    ``exp_shifted`` (N,) = ``exp(log_w - max)`` (numpy's ``exp``): the weights are the
+    exponentials over their sum (numpy's pairwise sum), and systematic resampling with the
+    uniform draw ``u`` gives the new ``(positions, rects)``."""
+    n = exp_shifted.size
+    total = pairwise_sum(exp_shifted, np.int64(0), np.int64(n))
+    weights = np.empty(n)
+    for i in range(n):
+        weights[i] = exp_shifted[i] / total
+    return pf_resample(positions, rects, weights, u)
+
+
 # ------------------------------------------------------------------------------ sensor
 
 

@@ -97,6 +97,26 @@ def test_systematic_resample_same_indices(n: int, seed: int, u: float) -> None:
     np.testing.assert_array_equal(_kernels().systematic_resample(w, u), ref)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 3000), st.integers(0, 2**32 - 1), st.floats(0.0, 1.0, exclude_max=True))
+def test_normalise_then_resample_is_the_references(n: int, seed: int, u: float) -> None:
+    rng = np.random.default_rng(seed)
+    log_w = -30.0 * rng.random(n) ** 2
+    shifted = log_w - log_w.max()
+    positions, rects = rng.random((n, 2)), rng.integers(-1, 9, n)
+    weights = np.exp(shifted)
+    weights /= weights.sum()  # ParticleFilter._normalise_shifted
+
+    class _Fixed:  # a generator whose one uniform draw is u
+        def random(self) -> float:
+            return u
+
+    idx = systematic_resample(weights, _Fixed())  # type: ignore[arg-type]
+    got = _kernels().pf_normalise_resample(positions, rects, np.exp(shifted), u)
+    np.testing.assert_array_equal(got[0], positions[idx])
+    np.testing.assert_array_equal(got[1], rects[idx])
+
+
 def _sensor(scenario: str, **overrides: Any) -> tuple[RFIDSensor, FloorPlan]:
     env = acp_env.parallel_env(scenario, **overrides)
     return env.sensor, env.floorplan
