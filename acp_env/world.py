@@ -82,6 +82,16 @@ def _box(body: pymunk.Body, r: Rect) -> pymunk.Poly:
     return pymunk.Poly(body, [(r.x0, r.y0), (r.x1, r.y0), (r.x1, r.y1), (r.x0, r.y1)])
 
 
+def _add_walls(space: pymunk.Space, rects: list[Rect]) -> None:
+    """Static frictionless, inelastic boxes for ``rects`` (walls and robot-only barriers)."""
+    for rect in rects:
+        wall = _box(space.static_body, rect)
+        wall.collision_type = WALL
+        wall.friction = 0.0
+        wall.elasticity = 0.0
+        space.add(wall)
+
+
 class World:
     """The pymunk space of one episode: walls, barriers and ``m`` robots."""
 
@@ -105,12 +115,7 @@ class World:
         self.space = space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.collision_slop = COLLISION_SLOP
-        for rect in floorplan.walls + floorplan.barriers:
-            wall = _box(space.static_body, rect)
-            wall.collision_type = WALL
-            wall.friction = 0.0
-            wall.elasticity = 0.0
-            space.add(wall)
+        _add_walls(space, floorplan.walls + floorplan.barriers)
         self.bodies: list[pymunk.Body] = []
         self.controls: list[pymunk.Body] = []
         drive_force = drive_force_limit(
