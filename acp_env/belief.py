@@ -361,11 +361,7 @@ class ParticleFilter:
             xy,
             z,
             sensor.max_range**2,
-            sensor.r50,
-            sensor._scale,
-            sensor.fp,
-            sensor._gain,
-            bool(sensor.occlusion),
+            *sensor.kernel_model()[:5],  # the reader; the geometry is the filter's floor plan
             fp.wall_thickness**2,
             *fp.kernel_geometry(),
         )

@@ -485,9 +485,10 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self._readings, self._detections = self.sensor.sample_many(
             self.world.positions, self.target.position, self._rng.random(self.n_robots)
         )
-        self._readings &= self.alive  # a failed robot reads nothing (its draw keeps the stream)
-        self._detections &= self.alive
-        if self._detections.any() and self._first_detection is None:
+        if self._failures.active:  # a failed robot reads nothing (its draw keeps the stream)
+            self._readings &= self.alive
+            self._detections &= self.alive
+        if self._first_detection is None and self._detections.any():
             self._first_detection = self.sim_time + self.dt
 
     def _summarise(self) -> BeliefSummary:

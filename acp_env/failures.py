@@ -28,11 +28,8 @@ class FailureSchedule:
         for failure in robots.failures:
             self.at_s[failure.robot] = failure.at_s
         self.p_step = -math.expm1(-robots.failure_rate * dt)  # per-step failure probability
-
-    @property
-    def active(self) -> bool:
+        self.active = bool(np.isfinite(self.at_s).any() or self.p_step > 0)
         """Whether any robot can fail in this scenario."""
-        return bool(np.isfinite(self.at_s).any() or self.p_step > 0)
 
     def due(
         self, sim_time: float, alive: NDArray[np.bool_], rng: np.random.Generator

@@ -57,6 +57,16 @@ class ObservationBuilder:
             }
         )
         self.state_space = spaces.Box(-1.0, 1.0, (3 * h * w + 5 * n_robots + 1,), np.float32)
+        # the observation kernel's arguments that never change: scaling, obstacles, raster
+        self._kernel_constants = (
+            self.center,
+            self.half_extent,
+            float(self.max_speed),
+            self.obstacles,
+            float(floorplan.origin[0]),
+            float(floorplan.origin[1]),
+            1.0 / cell,
+        )
 
     def _obstacle_channel(self) -> NDArray[np.float32]:
         fp = self.floorplan
@@ -181,13 +191,7 @@ class ObservationBuilder:
             np.sin(headings),
             np.ascontiguousarray(readings, dtype=np.bool_),
             float(time_frac),
-            self.center,
-            self.half_extent,
-            float(self.max_speed),
-            self.obstacles,
-            float(self.floorplan.origin[0]),
-            float(self.floorplan.origin[1]),
-            1.0 / self.cell,
+            *self._kernel_constants,
         )
         obs = [{"belief": rasters[i], "state": states[i]} for i in range(len(states))]
         return obs, shared, states

@@ -68,6 +68,7 @@ class RFIDSensor:
         with np.errstate(divide="ignore"):  # numpy's log, as the reference computes it
             self._log_rest = np.log(np.array([1.0 - self.fp, self.fp]))
         self._log_rest.flags.writeable = False
+        self._model: tuple[Any, ...] | None = None  # see kernel_model
 
     def _geometry(self) -> tuple[Any, ...]:
         """``(wall_thickness², *FloorPlan.kernel_geometry())`` (a dummy one-cell plan without a
@@ -75,6 +76,21 @@ class RFIDSensor:
         if self.floorplan is None:
             return _NO_GEOMETRY
         return (self.floorplan.wall_thickness**2, *self.floorplan.kernel_geometry())
+
+    def kernel_model(self) -> tuple[Any, ...]:
+        """The reader's model as the compiled kernels take it after the range: ``(r50 [m],
+        1/(√2 spread) [1/m], fp, 1 − fp − fn, occlusion, wall_thickness² [m²],
+        *FloorPlan.kernel_geometry())`` (built once)."""
+        if self._model is None:
+            self._model = (
+                self.r50,
+                self._scale,
+                self.fp,
+                self._gain,
+                bool(self.occlusion),
+                *self._geometry(),
+            )
+        return self._model
 
     def profile(self, distances: FloatArray) -> FloatArray:
         """p(d) of the ideal reader, (N,) in [0, 1]; 0 from ``max_range`` on."""
@@ -246,12 +262,7 @@ class RFIDSensor:
             np.ascontiguousarray(robot_xy, dtype=np.float64).reshape(-1, 2),
             z,
             self.max_range**2,
-            self.r50,
-            self._scale,
-            self.fp,
-            self._gain,
-            bool(self.occlusion),
-            *self._geometry(),
+            *self.kernel_model(),
         )
         with np.errstate(divide="ignore"):
             values = np.log(likelihood)
@@ -280,12 +291,7 @@ class RFIDSensor:
                 float(target_xy[1]),
                 u,
                 self.max_range,
-                self.r50,
-                self._scale,
-                self.fp,
-                self._gain,
-                bool(self.occlusion),
-                *self._geometry(),
+                *self.kernel_model(),
             )
             return result
         readings = np.zeros(len(xy), dtype=bool)

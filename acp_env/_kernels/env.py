@@ -881,13 +881,16 @@ def observations(
         cells[i] = _cell(robot_xy[i, 0], robot_xy[i, 1], ox, oy, inv, rows, cols)
         counts[cells[i]] += 1
         shared[2, cells[i] // cols, cells[i] % cols] = 1.0
+    hw = rows * cols
     rasters = np.empty((m, 4, rows, cols), np.float32)
+    flat, source = rasters.reshape(m, 4 * hw), shared.reshape(3 * hw)  # flat loops: no slices
     for i in range(m):
-        rasters[i, :3] = shared
-        rasters[i, 3] = 0.0
-        r, c = cells[i] // cols, cells[i] % cols
-        rasters[i, 2, r, c] = 1.0 if counts[cells[i]] > 1 else 0.0
-        rasters[i, 3, r, c] = 1.0
+        for k in range(3 * hw):
+            flat[i, k] = source[k]
+        for k in range(3 * hw, 4 * hw):
+            flat[i, k] = 0.0
+        flat[i, 2 * hw + cells[i]] = 1.0 if counts[cells[i]] > 1 else 0.0
+        flat[i, 3 * hw + cells[i]] = 1.0
     states = np.empty((m, 8), np.float32)
     for i in range(m):
         row = (
