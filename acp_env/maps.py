@@ -120,7 +120,7 @@ class FloorPlan:
         self._free_room = np.array(
             list(range(len(self.rooms))) + [-1] * len(self.doors), dtype=np.int64
         )
-        self._area_cdfs: dict[bool, tuple[IntArray, FloatArray]] = {}  # see _area_cdf
+        self._area_cdfs: dict[bool, tuple[IntArray, FloatArray]] = {}  # see area_cdf
 
         xs = [w.x0 for w in self.walls] + [r.x0 - t for r in self.rooms]
         xe = [w.x1 for w in self.walls] + [r.x1 + t for r in self.rooms]
@@ -477,7 +477,7 @@ class FloorPlan:
         """(n, 2) points [m] of free space (or its accessible part) from uniforms in [0, 1):
         ``picks`` (n,) chooses each point's rectangle with probability proportional to its
         area (as ``Generator.choice`` does with ``p``), ``offsets`` (n, 2) its place in it."""
-        idx, cumulative = self._area_cdf(accessible_only)
+        idx, cumulative = self.area_cdf(accessible_only)
         bb = self._free_bounds[idx[cumulative.searchsorted(picks, side="right")]]
         return np.stack(
             [
@@ -487,7 +487,7 @@ class FloorPlan:
             axis=1,
         )
 
-    def _area_cdf(self, accessible_only: bool) -> tuple[IntArray, FloatArray]:
+    def area_cdf(self, accessible_only: bool) -> tuple[IntArray, FloatArray]:
         """The free rectangles :meth:`free_points` draws from and their cumulative area shares,
         normalised as ``Generator.choice`` normalises ``p`` (computed once per floor plan)."""
         cached = self._area_cdfs.get(accessible_only)
@@ -498,5 +498,7 @@ class FloorPlan:
             areas = (b[:, 1] - b[:, 0]) * (b[:, 3] - b[:, 2])
             cumulative = (areas / areas.sum()).cumsum()
             cumulative /= cumulative[-1]
+            for table in (idx, cumulative):
+                table.flags.writeable = False
             cached = self._area_cdfs[accessible_only] = (idx, cumulative)
         return cached

@@ -288,16 +288,26 @@ def sample_points(
     with ``p`` draws), then ``rng.standard_normal((n, 2))`` the offsets (``normal(0, jitter)``
     is ``jitter · standard_normal``); without particles or bias only ``rng.random(4 n)``.
     """
-    biased_draws = len(particle_positions) > 0 and bias > 0
-    u = rng.random((5 if biased_draws else 4) * n)
+    u, normals = _sample_draws(n, rng, len(particle_positions) > 0 and bias > 0)
     points = floorplan.free_points(u[n : 2 * n], u[2 * n : 4 * n].reshape(n, 2), True)
-    if biased_draws:
+    if len(normals):
         cdf = _choice_cdf(particle_probabilities) if particle_cdf is None else particle_cdf
         picks = cdf.searchsorted(u[4 * n :], side="right")
-        offsets = rng.standard_normal((n, 2)) * jitter
+        offsets = normals * jitter
         biased = u[:n] < bias
         points[biased] = particle_positions[picks[biased]] + offsets[biased]
     return points
+
+
+_NO_NORMALS = np.zeros((0, 2))  # no element to change: shared by every unbiased block
+
+
+def _sample_draws(n: int, rng: np.random.Generator, biased: bool) -> tuple[FloatArray, FloatArray]:
+    """The draws of :func:`sample_points` for ``n`` samples: ``(uniforms (5n,), normals (n, 2))``
+    if samples may be ``biased`` to particles, else ``(uniforms (4n,), (0, 2) empty)``."""
+    if not biased:
+        return rng.random(4 * n), _NO_NORMALS
+    return rng.random(5 * n), rng.standard_normal((n, 2))
 
 
 def _choice_cdf(probabilities: FloatArray) -> FloatArray:
@@ -664,6 +674,29 @@ def _draw_samples(problem: _Problem, rng: np.random.Generator) -> FloatArray:
     )
 
 
+def _draw_samples_compiled(
+    k: ModuleType, problem: _Problem, rng: np.random.Generator
+) -> FloatArray:
+    """:func:`_draw_samples` with the draws made into points by a kernel: the same points."""
+    parts, config, fp_ = problem.parts, problem.config, problem.floorplan
+    biased = len(parts.positions) > 0 and config.particle_bias > 0
+    uniforms, normals = _sample_draws(_SAMPLE_BLOCK, rng, biased)
+    rect_ids, rect_cdf = fp_.area_cdf(accessible_only=True)
+    samples: FloatArray = k.block_samples(
+        _SAMPLE_BLOCK,
+        uniforms,
+        normals,
+        rect_ids,
+        rect_cdf,
+        fp_.kernel_geometry()[3],
+        parts.cdf,
+        parts.positions,
+        config.particle_bias,
+        config.particle_jitter,
+    )
+    return samples
+
+
 class _Grown(NamedTuple):
     """The grown tree (n nodes), as both backends return it."""
 
@@ -903,7 +936,7 @@ def _grow_compiled(
     fparams, iparams = _kernel_params(k, problem, sensor)
     blocks, label, ids, bounds = fp_.kernel_geometry()[:4]
     for block_start in range(0, config.n_iterations, _SAMPLE_BLOCK):
-        samples = _draw_samples(problem, rng)
+        samples = _draw_samples_compiled(k, problem, rng)
         it, end = block_start, min(block_start + _SAMPLE_BLOCK, config.n_iterations)
         while True:
             status, it = k.grow(

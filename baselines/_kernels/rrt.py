@@ -1106,3 +1106,40 @@ def grow(
             if counts[INFORMATIVE] and _done(fstate, istate, counts[N_NODES], iparams):
                 return STOPPED, it
     return DONE, it
+
+
+@kernel
+def block_samples(
+    n: int,
+    uniforms: np.ndarray,
+    normals: np.ndarray,
+    rect_ids: np.ndarray,
+    rect_cdf: np.ndarray,
+    bounds: np.ndarray,
+    particle_cdf: np.ndarray,
+    particle_xy: np.ndarray,
+    bias: float,
+    jitter: float,
+) -> np.ndarray:
+    """``baselines.rrt_star.sample_points`` from its draws: (n, 2) samples [m].
+
+    ``uniforms`` (4n or 5n,) and ``normals`` (n, 2) are the block's draws (``_sample_draws``;
+    the fifth n uniforms and the normals only when samples are biased to particles, else
+    ``normals`` is empty): the accessible free rectangle ``rect_ids[searchsorted(rect_cdf,
+    u, "right")]`` and the place in its ``bounds`` row; a biased sample is the particle
+    ``searchsorted(particle_cdf, u, "right")`` of ``particle_xy`` plus ``jitter`` · normals.
+    """
+    points = np.empty((n, 2))
+    for i in range(n):
+        k = rect_ids[_bisect(rect_cdf, uniforms[n + i], True)]
+        x0, x1, y0, y1 = bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3]
+        points[i, 0] = x0 + uniforms[2 * n + 2 * i] * (x1 - x0)
+        points[i, 1] = y0 + uniforms[2 * n + 2 * i + 1] * (y1 - y0)
+    if normals.shape[0] == 0:
+        return points
+    for i in range(n):
+        if uniforms[i] < bias:
+            j = _bisect(particle_cdf, uniforms[4 * n + i], True)
+            points[i, 0] = particle_xy[j, 0] + normals[i, 0] * jitter
+            points[i, 1] = particle_xy[j, 1] + normals[i, 1] * jitter
+    return points

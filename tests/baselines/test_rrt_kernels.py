@@ -215,6 +215,35 @@ def test_pairwise_sum_is_numpys_row_sum(n: int) -> None:
         assert _pairwise_sum(np.ascontiguousarray(row), n) == want
 
 
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n_particles=st.sampled_from([1, 7, 400]),
+    bias=st.sampled_from([0.0, 0.25, 1.0]),
+    massless=st.booleans(),
+)
+def test_block_samples_are_sample_points(
+    floorplan: FloorPlan, seed: int, n_particles: int, bias: float, massless: bool
+) -> None:
+    from baselines import rrt_star
+    from baselines._kernels import rrt
+
+    data = np.random.default_rng(seed + 1)
+    pos = floorplan.sample_free(n_particles, data)
+    w = np.zeros(n_particles) if massless else data.random(n_particles) ** 3
+    sensor = RFIDSensor(SensorConfig(), floorplan)
+    config = dataclasses.replace(PLANNER_PROFILES["authors"].tree, particle_bias=bias)
+    problem = rrt_star._problem(pos[0], pos, w, floorplan, sensor, SIGMA, 0.3, config)
+    ref, got = np.random.default_rng(seed), np.random.default_rng(seed)
+    for _ in range(3):  # blocks in a row: the generator must stay in step
+        np.testing.assert_array_equal(
+            rrt_star._draw_samples_compiled(rrt, problem, got), rrt_star._draw_samples(problem, ref)
+        )
+    assert got.bit_generator.state == ref.bit_generator.state
+
+
 def _episode_metrics(method: str, profile: str, backend: str) -> dict[str, Any]:
     overrides = {"episode.max_time": 12.0, "filter.n_particles": 400}
     with use_backend(backend):
