@@ -166,17 +166,19 @@ class PathFollower:
         return self._since >= self.stuck_time
 
     def command(self, position: FloatArray, dt: float) -> FloatArray:
-        """(2,) action in [-1, 1] towards the current waypoint, advancing past reached ones."""
-        while not self.done and math.dist(position, self.path[self._index]) <= self.tolerance:
+        """(2,) action in [-1, 1] towards the current waypoint, advancing past reached ones
+        (on Python floats: the same values as the array arithmetic, without its overhead)."""
+        here = position.tolist()
+        while not self.done and math.dist(here, self.path[self._index]) <= self.tolerance:
             self._index += 1
             self._best, self._since = math.inf, 0.0
         if self.done:
             return np.zeros(2)
-        delta = self.path[self._index] - position
-        gap = float(math.hypot(delta[0], delta[1]))
+        wx, wy = self.path[self._index].tolist()
+        dx, dy = wx - here[0], wy - here[1]
+        gap = math.hypot(dx, dy)
         if gap < self._best - self.stuck_progress:
             self._best, self._since = gap, 0.0
         else:
             self._since += dt
-        velocity: FloatArray = delta / gap
-        return velocity
+        return np.array([dx / gap, dy / gap])

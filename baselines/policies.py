@@ -276,7 +276,9 @@ def _partition(
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
     """A division as the decentralised overlap compares it: the pool's positions (k, 2) [m]
     and which of them the robot kept (k,) bool."""
-    return pf.positions[pool], np.isin(np.arange(len(pool)), mine)
+    kept = np.zeros(len(pool), dtype=bool)
+    kept[mine] = True
+    return pf.positions[pool], kept
 
 
 class EntropyPlannerPolicy(ScriptedPolicy):

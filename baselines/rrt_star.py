@@ -836,7 +836,9 @@ def _result(grown: _Grown, problem: _Problem) -> PlanResult:
     if config.node_cost is None:  # keys are growth costs: Σ costs over the path, root excluded
         acc = grown.keys + grown.depths * (parts.const - parts.b0)
     else:
-        acc = _path_sums(grown.parents, grown.depths, costs)
+        kernels = rrt_kernels()
+        sums = _path_sums if kernels is None else kernels.path_sums
+        acc = sums(grown.parents, grown.depths, costs)
     if config.path_rule == "least_cost":
         leaf = least_cost_node(grown.keys)
     else:

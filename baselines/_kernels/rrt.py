@@ -1143,3 +1143,19 @@ def block_samples(
             points[i, 0] = particle_xy[j, 0] + normals[i, 0] * jitter
             points[i, 1] = particle_xy[j, 1] + normals[i, 1] * jitter
     return points
+
+
+@kernel
+def path_sums(parents: np.ndarray, depths: np.ndarray, costs: np.ndarray) -> np.ndarray:
+    """``baselines.rrt_star._path_sums``: (n,) the sum of ``costs`` (n,) over each node's path,
+    root excluded, level by level (a node's sum is its parent's plus its own cost)."""
+    n = parents.size
+    acc = np.zeros(n)
+    deepest = 0
+    for k in range(n):
+        deepest = max(deepest, depths[k])
+    for depth in range(1, deepest + 1):
+        for k in range(n):
+            if depths[k] == depth:
+                acc[k] = acc[parents[k]] + costs[k]
+    return acc

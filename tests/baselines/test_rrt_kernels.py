@@ -244,6 +244,27 @@ def test_block_samples_are_sample_points(
     assert got.bit_generator.state == ref.bit_generator.state
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 300))
+def test_path_sums_are_the_references(seed: int, n: int) -> None:
+    """On trees whose parents may come after their children (as after rewiring)."""
+    from baselines import rrt_star
+    from baselines._kernels import rrt
+
+    rng = np.random.default_rng(seed)
+    grown_parents = np.array([-1] + [int(rng.integers(k)) for k in range(1, n)], dtype=np.int64)
+    label = np.concatenate([[0], 1 + rng.permutation(n - 1)])  # the root stays node 0
+    parents = np.full(n, -1, dtype=np.int64)
+    parents[label[1:]] = label[grown_parents[1:]]
+    depths = np.zeros(n, dtype=np.int64)
+    for k in range(1, n):  # grown order: a parent's depth is known before its child's
+        depths[label[k]] = depths[label[grown_parents[k]]] + 1
+    costs = rng.normal(size=n) * 10.0 ** rng.integers(-3, 3, n)
+    np.testing.assert_array_equal(
+        rrt.path_sums(parents, depths, costs), rrt_star._path_sums(parents, depths, costs)
+    )
+
+
 def _episode_metrics(method: str, profile: str, backend: str) -> dict[str, Any]:
     overrides = {"episode.max_time": 12.0, "filter.n_particles": 400}
     with use_backend(backend):
