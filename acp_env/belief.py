@@ -418,19 +418,32 @@ class ParticleFilter:
         Unlike eq. 2 (constant right after resampling), this falls as the particles gather, so it
         measures what the team has learned so far; it is the reward's entropy term.
         """
-        fp = self.floorplan
-        n_cols = math.ceil((fp.bounds.x1 - fp.bounds.x0) / cell)
-        n_rows = math.ceil((fp.bounds.y1 - fp.bounds.y0) / cell)
         kernels = env_kernels()
+        grid = self.floorplan.grid(cell)
         if kernels is not None:
-            ox, oy = float(fp.origin[0]), float(fp.origin[1])
-            mass = kernels.grid_masses(
-                self.positions, self.weights, ox, oy, 1.0 / cell, n_cols, n_rows
-            )
+            mass = kernels.grid_masses(self.positions, self.weights, *grid)
         else:
-            rel = (self.positions - fp.origin) * (1.0 / cell)
+            ox, oy, inv, n_cols, n_rows = grid
+            rel = (self.positions - (ox, oy)) * inv
             c = np.minimum(rel[:, 0].astype(np.intp), n_cols - 1)  # particles are inside the map
             r = np.minimum(rel[:, 1].astype(np.intp), n_rows - 1)
             mass = np.bincount(r * n_cols + c, weights=self.weights, minlength=n_rows * n_cols)
             mass = mass[mass > 0]
-        return float(-(mass * np.log(mass)).sum() + 2.0 * math.log(cell))
+        return _cell_entropy(mass, cell)
+
+    def summaries(self, cell: float = 1.0) -> tuple[float, float]:
+        """``(accessible_mass(), spatial_entropy(cell))``, in one kernel call under numba."""
+        kernels = env_kernels()
+        if kernels is None:
+            return self.accessible_mass(), self.spatial_entropy(cell)
+        fp = self.floorplan
+        mass, cells = kernels.belief_summaries(
+            self.weights, self._rects, fp._free_accessible, self.positions, *fp.grid(cell)
+        )
+        return float(mass), _cell_entropy(cells, cell)
+
+
+def _cell_entropy(masses: FloatArray, cell: float) -> float:
+    """Entropy [nats] of the positive cell ``masses`` of a ``cell``-metre grid, plus log(cell
+    area): :meth:`ParticleFilter.spatial_entropy` from its bins."""
+    return float(-(masses * np.log(masses)).sum() + 2.0 * math.log(cell))

@@ -494,16 +494,12 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
     def _summarise(self) -> BeliefSummary:
         """The beliefs' summaries of this step (see :class:`BeliefSummary`)."""
         cell = self.config.reward.entropy_cell
-        mass = self.belief.accessible_mass()
-        entropy = self.belief.spatial_entropy(cell)
+        mass, entropy = self.belief.summaries(cell)
         if self._beliefs.shared:
             return BeliefSummary(mass, entropy, (mass,) * self.n_robots, (entropy,) * self.n_robots)
         same = zip(self._beliefs.same_as_oracle(), self.beliefs, strict=True)
         robot_mass, robot_entropy = zip(  # a filter known to be the oracle's: its values
-            *[
-                (mass, entropy) if s else (pf.accessible_mass(), pf.spatial_entropy(cell))
-                for s, pf in same
-            ],
+            *[(mass, entropy) if s else pf.summaries(cell) for s, pf in same],
             strict=True,
         )
         return BeliefSummary(mass, entropy, robot_mass, robot_entropy)

@@ -121,6 +121,7 @@ class FloorPlan:
             list(range(len(self.rooms))) + [-1] * len(self.doors), dtype=np.int64
         )
         self._area_cdfs: dict[bool, tuple[IntArray, FloatArray]] = {}  # see area_cdf
+        self._grids: dict[float, tuple[float, float, float, int, int]] = {}  # see grid
 
         xs = [w.x0 for w in self.walls] + [r.x0 - t for r in self.rooms]
         xe = [w.x1 for w in self.walls] + [r.x1 + t for r in self.rooms]
@@ -334,6 +335,17 @@ class FloorPlan:
                 int(self.shape[1]),
             )
         return self._geometry
+
+    def grid(self, cell: float) -> tuple[float, float, float, int, int]:
+        """A ``cell``-metre grid over the bounds from the origin: ``(ox, oy [m], 1/cell [1/m],
+        columns, rows)``, the columns and rows enough to cover the bounds (built once a size)."""
+        found = self._grids.get(cell)
+        if found is None:
+            n_cols = math.ceil((self.bounds.x1 - self.bounds.x0) / cell)
+            n_rows = math.ceil((self.bounds.y1 - self.bounds.y0) / cell)
+            ox, oy = float(self.origin[0]), float(self.origin[1])
+            found = self._grids[cell] = (ox, oy, 1.0 / cell, n_cols, n_rows)
+        return found
 
     def cell_centers(self) -> FloatArray:
         """(rows, cols, 2) cell centres [m]."""

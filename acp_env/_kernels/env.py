@@ -825,6 +825,25 @@ def grid_masses(
     return mass[:n]
 
 
+@kernel
+def belief_summaries(
+    weights: np.ndarray,
+    rects: np.ndarray,
+    rect_accessible: np.ndarray,
+    positions: np.ndarray,
+    ox: float,
+    oy: float,
+    inv: float,
+    cols: int,
+    rows: int,
+) -> tuple[float, np.ndarray]:
+    """:func:`accessible_mass` and :func:`grid_masses` in one call: ``(mass, cell masses)``."""
+    return (
+        accessible_mass(weights, rects, rect_accessible),
+        grid_masses(positions, weights, ox, oy, inv, cols, rows),
+    )
+
+
 @inline
 def _cell(x: float, y: float, ox: float, oy: float, inv: float, rows: int, cols: int) -> int:
     """``ObservationBuilder.cells`` of one point: flat raster index, clipped to the raster."""

@@ -277,6 +277,21 @@ def test_whole_episodes_match(
     assert (readings > 0) == positives
 
 
+@pytest.mark.parametrize("scenario", ["two_rooms", "hospital"])
+@pytest.mark.parametrize("cell", [0.5, 1.0, 2.5])
+def test_belief_summaries_match(scenario: str, cell: float) -> None:
+    """``summaries`` (one kernel) is ``accessible_mass`` and ``spatial_entropy`` of numpy."""
+    env = acp_env.parallel_env(scenario)
+    rng = np.random.default_rng(5)
+    pf = ParticleFilter(env.floorplan, 1500, 0.15, rng)
+    pf.set_particles(pf.positions, rng.random(1500) ** 6)
+    with use_backend("numpy"):
+        expected = (pf.accessible_mass(), pf.spatial_entropy(cell))
+    with use_backend("numba"):
+        assert pf.summaries(cell) == expected
+        assert (pf.accessible_mass(), pf.spatial_entropy(cell)) == expected
+
+
 def test_collapse_recovery_matches() -> None:
     """A positive reading no particle explains (fp = 0): the numpy recovery, on both backends."""
     results = []
