@@ -351,6 +351,9 @@ class ParticleFilter:
         if len(xy) != len(z):
             raise ValueError(f"update: {len(xy)} robot positions but {len(z)} readings")
         fp = self.floorplan
+        model = sensor.kernel_model()
+        if sensor.floorplan is not fp:  # no floor plan: the reader's model on the filter's plan
+            model = (*model[:5], fp.wall_thickness**2, *fp.kernel_geometry())
         normals = rng.standard_normal(self.positions.shape)
         robot, point, likelihood = kernels.pf_predict_pairs(
             self.positions,
@@ -361,9 +364,7 @@ class ParticleFilter:
             xy,
             z,
             sensor.max_range**2,
-            *sensor.kernel_model()[:5],  # the reader; the geometry is the filter's floor plan
-            fp.wall_thickness**2,
-            *fp.kernel_geometry(),
+            *model,
         )
         if likelihood.all():  # the common case, without errstate's cost
             values = np.log(likelihood)

@@ -694,10 +694,26 @@ def pf_normalise_resample(
     uniform draw ``u`` gives the new ``(positions, rects)``."""
     n = exp_shifted.size
     total = pairwise_sum(exp_shifted, np.int64(0), np.int64(n))
-    weights = np.empty(n)
+    cumulative = np.empty(n)  # np.cumsum of the weights exp_shifted / total
+    acc = 0.0
     for i in range(n):
-        weights[i] = exp_shifted[i] / total
-    return pf_resample(positions, rects, weights, u)
+        acc += exp_shifted[i] / total
+        cumulative[i] = acc
+    last = cumulative[n - 1]
+    new_positions = np.empty((n, 2))
+    new_rects = np.empty(n, rects.dtype)
+    filled = 0
+    previous = 0.0
+    for i in range(n):  # systematic_resample's copies, written out in place
+        edge = math.ceil((cumulative[i] / last) * n - u)
+        edge = min(max(edge, 0.0), float(n))
+        for _ in range(int(edge - previous)):
+            new_positions[filled, 0] = positions[i, 0]
+            new_positions[filled, 1] = positions[i, 1]
+            new_rects[filled] = rects[i]
+            filled += 1
+        previous = edge
+    return new_positions[:filled], new_rects[:filled]
 
 
 # ------------------------------------------------------------------------------ sensor
