@@ -342,14 +342,18 @@ class ParticleFilter:
         sensor: RFIDSensor,
         rng: np.random.Generator,
     ) -> None:
-        """:meth:`step` in two fused kernels (predict + in-range pairs, posterior + its max);
-        numpy's ``log``/``exp`` between them, the collapse recovery in Python. The same draws
-        from ``rng`` in the same order, the same results."""
+        """:meth:`step` in three fused kernels (predict + in-range pairs, posterior + its max,
+        normalisation + resampling); numpy's ``log``/``exp`` between them, the collapse recovery
+        and the ``ess`` resampling rule in Python. The same draws from ``rng`` in the same order,
+        the same results."""
         xy = np.ascontiguousarray(robot_xy, dtype=np.float64).reshape(-1, 2)
         z = np.ascontiguousarray(readings, dtype=np.bool_).reshape(-1)
         if len(xy) != len(z):
             raise ValueError(f"update: {len(xy)} robot positions but {len(z)} readings")
         fp = self.floorplan
+        model = sensor.kernel_model()
+        if sensor.floorplan is not fp:  # no floor plan: the reader's model on the filter's plan
+            model = (*model[:5], fp.wall_thickness**2, *fp.kernel_geometry())
         normals = rng.standard_normal(self.positions.shape)
         robot, point, likelihood = kernels.pf_predict_pairs(
             self.positions,
@@ -360,13 +364,7 @@ class ParticleFilter:
             xy,
             z,
             sensor.max_range**2,
-            sensor.r50,
-            sensor._scale,
-            sensor.fp,
-            sensor._gain,
-            bool(sensor.occlusion),
-            fp.wall_thickness**2,
-            *fp.kernel_geometry(),
+            *model,
         )
         if likelihood.all():  # the common case, without errstate's cost
             values = np.log(likelihood)
@@ -377,6 +375,12 @@ class ParticleFilter:
         finite, shifted = kernels.pf_posterior(
             self._log_weights, robot, point, values, z, sensor.fp, sensor._log_rest
         )
+        if finite and self.resample_mode == "always":  # the weights are only resampled
+            self.positions, self._rects = kernels.pf_normalise_resample(
+                self.positions, self._rects, np.exp(shifted), rng.random()
+            )
+            self._store_uniform()
+            return
         if finite:
             self._normalise_shifted(shifted)
         else:
@@ -415,19 +419,32 @@ class ParticleFilter:
         Unlike eq. 2 (constant right after resampling), this falls as the particles gather, so it
         measures what the team has learned so far; it is the reward's entropy term.
         """
-        fp = self.floorplan
-        n_cols = math.ceil((fp.bounds.x1 - fp.bounds.x0) / cell)
-        n_rows = math.ceil((fp.bounds.y1 - fp.bounds.y0) / cell)
         kernels = env_kernels()
+        grid = self.floorplan.grid(cell)
         if kernels is not None:
-            ox, oy = float(fp.origin[0]), float(fp.origin[1])
-            mass = kernels.grid_masses(
-                self.positions, self.weights, ox, oy, 1.0 / cell, n_cols, n_rows
-            )
+            mass = kernels.grid_masses(self.positions, self.weights, *grid)
         else:
-            rel = (self.positions - fp.origin) * (1.0 / cell)
+            ox, oy, inv, n_cols, n_rows = grid
+            rel = (self.positions - (ox, oy)) * inv
             c = np.minimum(rel[:, 0].astype(np.intp), n_cols - 1)  # particles are inside the map
             r = np.minimum(rel[:, 1].astype(np.intp), n_rows - 1)
             mass = np.bincount(r * n_cols + c, weights=self.weights, minlength=n_rows * n_cols)
             mass = mass[mass > 0]
-        return float(-(mass * np.log(mass)).sum() + 2.0 * math.log(cell))
+        return _cell_entropy(mass, cell)
+
+    def summaries(self, cell: float = 1.0) -> tuple[float, float]:
+        """``(accessible_mass(), spatial_entropy(cell))``, in one kernel call under numba."""
+        kernels = env_kernels()
+        if kernels is None:
+            return self.accessible_mass(), self.spatial_entropy(cell)
+        fp = self.floorplan
+        mass, cells = kernels.belief_summaries(
+            self.weights, self._rects, fp._free_accessible, self.positions, *fp.grid(cell)
+        )
+        return float(mass), _cell_entropy(cells, cell)
+
+
+def _cell_entropy(masses: FloatArray, cell: float) -> float:
+    """Entropy [nats] of the positive cell ``masses`` of a ``cell``-metre grid, plus log(cell
+    area): :meth:`ParticleFilter.spatial_entropy` from its bins."""
+    return float(-(masses * np.log(masses)).sum() + 2.0 * math.log(cell))

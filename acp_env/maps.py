@@ -21,13 +21,13 @@ the nearest place robots cannot be, [m]).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from acp_env.backend import env_kernels
 from acp_env.config import MapConfig, ScenarioError
@@ -120,6 +120,8 @@ class FloorPlan:
         self._free_room = np.array(
             list(range(len(self.rooms))) + [-1] * len(self.doors), dtype=np.int64
         )
+        self._area_cdfs: dict[bool, tuple[IntArray, FloatArray]] = {}  # see area_cdf
+        self._grids: dict[float, tuple[float, float, float, int, int]] = {}  # see grid
 
         xs = [w.x0 for w in self.walls] + [r.x0 - t for r in self.rooms]
         xe = [w.x1 for w in self.walls] + [r.x1 + t for r in self.rooms]
@@ -268,22 +270,34 @@ class FloorPlan:
         return label
 
     def _build_region_rasters(self) -> None:
-        """``valid``, ``accessible`` (rows, cols) bool and ``clearance`` (rows, cols) float32
-        [m] at the cell centres, and the valid and accessible areas [m²]."""
+        """``valid``, ``accessible`` (rows, cols) bool at the cell centres, and the valid and
+        accessible areas [m²] (``clearance`` waits for its first use)."""
         rows, cols = self.shape
         centres = self.cell_centers().reshape(-1, 2)
         self.valid = self.is_valid(centres).reshape(rows, cols)
         self.accessible = self.is_accessible(centres).reshape(rows, cols)
-        self.clearance = (ndimage.distance_transform_edt(self.accessible) * self.cell_size).astype(
-            np.float32
-        )
         # one floor plan is shared by every env on the same map: its rasters are read-only
-        for raster in (self.valid, self.accessible, self.clearance, self._free_accessible):
+        for raster in (self.valid, self.accessible, self._free_accessible):
             raster.flags.writeable = False
         self.accessible_area = float(
             sum(r.area for r, ok in zip(self.free_rects, self._free_accessible, strict=True) if ok)
         )
         self.valid_area = float(sum(r.area for r in self.free_rects))
+
+    @functools.cached_property
+    def clearance(self) -> NDArray[np.float32]:
+        """(rows, cols) float32 [m], read-only: the distance from each cell centre to the
+        nearest cell centre robots cannot be at (scipy's exact Euclidean distance transform).
+
+        Computed on first use (the planners'), so that the env alone never imports
+        ``scipy.ndimage`` (~0.4 s).
+        """
+        from scipy import ndimage
+
+        edt = ndimage.distance_transform_edt(self.accessible)
+        clearance: NDArray[np.float32] = (edt * self.cell_size).astype(np.float32)
+        clearance.flags.writeable = False
+        return clearance
 
     BLOCK = 8  # raster cells per side of a block of the kernels' two-level label lookup
 
@@ -321,6 +335,17 @@ class FloorPlan:
                 int(self.shape[1]),
             )
         return self._geometry
+
+    def grid(self, cell: float) -> tuple[float, float, float, int, int]:
+        """A ``cell``-metre grid over the bounds from the origin: ``(ox, oy [m], 1/cell [1/m],
+        columns, rows)``, the columns and rows enough to cover the bounds (built once a size)."""
+        found = self._grids.get(cell)
+        if found is None:
+            n_cols = math.ceil((self.bounds.x1 - self.bounds.x0) / cell)
+            n_rows = math.ceil((self.bounds.y1 - self.bounds.y0) / cell)
+            ox, oy = float(self.origin[0]), float(self.origin[1])
+            found = self._grids[cell] = (ox, oy, 1.0 / cell, n_cols, n_rows)
+        return found
 
     def cell_centers(self) -> FloatArray:
         """(rows, cols, 2) cell centres [m]."""
@@ -450,18 +475,42 @@ class FloorPlan:
         rng: np.random.Generator,
         accessible_only: bool = False,
     ) -> FloatArray:
-        """(n, 2) points uniform over free space (or the accessible part) [m]."""
-        sel = self._free_accessible if accessible_only else np.ones(len(self.free_rects), bool)
-        idx = np.flatnonzero(sel)
-        b = self._free_bounds[idx]
-        areas = (b[:, 1] - b[:, 0]) * (b[:, 3] - b[:, 2])
-        pick = idx[rng.choice(len(idx), size=n, p=areas / areas.sum())]
-        bb = self._free_bounds[pick]
-        u = rng.random((n, 2))
+        """(n, 2) points uniform over free space (or the accessible part) [m].
+
+        Draws ``rng.random(3 n)``: what ``rng.choice(K, n, p=areas)`` (the rectangle of each
+        point) followed by ``rng.random((n, 2))`` (its place in the rectangle) draw, in one call.
+        """
+        u = rng.random(3 * n)
+        return self.free_points(u[:n], u[n:].reshape(n, 2), accessible_only)
+
+    def free_points(
+        self, picks: FloatArray, offsets: FloatArray, accessible_only: bool = False
+    ) -> FloatArray:
+        """(n, 2) points [m] of free space (or its accessible part) from uniforms in [0, 1):
+        ``picks`` (n,) chooses each point's rectangle with probability proportional to its
+        area (as ``Generator.choice`` does with ``p``), ``offsets`` (n, 2) its place in it."""
+        idx, cumulative = self.area_cdf(accessible_only)
+        bb = self._free_bounds[idx[cumulative.searchsorted(picks, side="right")]]
         return np.stack(
             [
-                bb[:, 0] + u[:, 0] * (bb[:, 1] - bb[:, 0]),
-                bb[:, 2] + u[:, 1] * (bb[:, 3] - bb[:, 2]),
+                bb[:, 0] + offsets[:, 0] * (bb[:, 1] - bb[:, 0]),
+                bb[:, 2] + offsets[:, 1] * (bb[:, 3] - bb[:, 2]),
             ],
             axis=1,
         )
+
+    def area_cdf(self, accessible_only: bool) -> tuple[IntArray, FloatArray]:
+        """The free rectangles :meth:`free_points` draws from and their cumulative area shares,
+        normalised as ``Generator.choice`` normalises ``p`` (computed once per floor plan)."""
+        cached = self._area_cdfs.get(accessible_only)
+        if cached is None:
+            sel = self._free_accessible if accessible_only else np.ones(len(self.free_rects), bool)
+            idx = np.flatnonzero(sel)
+            b = self._free_bounds[idx]
+            areas = (b[:, 1] - b[:, 0]) * (b[:, 3] - b[:, 2])
+            cumulative = (areas / areas.sum()).cumsum()
+            cumulative /= cumulative[-1]
+            for table in (idx, cumulative):
+                table.flags.writeable = False
+            cached = self._area_cdfs[accessible_only] = (idx, cumulative)
+        return cached

@@ -57,6 +57,16 @@ class ObservationBuilder:
             }
         )
         self.state_space = spaces.Box(-1.0, 1.0, (3 * h * w + 5 * n_robots + 1,), np.float32)
+        # the observation kernel's arguments that never change: scaling, obstacles, raster
+        self._kernel_constants = (
+            self.center,
+            self.half_extent,
+            float(self.max_speed),
+            self.obstacles,
+            float(floorplan.origin[0]),
+            float(floorplan.origin[1]),
+            1.0 / cell,
+        )
 
     def _obstacle_channel(self) -> NDArray[np.float32]:
         fp = self.floorplan
@@ -125,11 +135,12 @@ class ObservationBuilder:
         time_frac: float,
         particle_positions: NDArray[np.float64],
         particle_weights: NDArray[np.float64],
-    ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32]]:
-        """Every robot's observation, and the (3, H, W) shared raster ``state()`` is built from.
+    ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32], NDArray[np.float32]]:
+        """Every robot's observation, the (3, H, W) shared raster and the (m, 8) state vectors
+        (``obs[i]["state"]`` are views of its rows) that ``state()`` is built from.
 
         The shared raster holds density, obstacles and all robots; pass it with the state
-        vectors (``obs[i]["state"]``) to :meth:`global_state` when a state is asked for.
+        vectors to :meth:`global_state` when a state is asked for.
         """
         kernels = env_kernels()
         if kernels is not None:
@@ -157,7 +168,7 @@ class ObservationBuilder:
             raster[2, r, c] = 1.0 if counts[cell] > 1 else 0.0  # others sharing my cell stay
             raster[3, r, c] = 1.0
             obs.append({"belief": raster, "state": states[i]})
-        return obs, base[:3]
+        return obs, base[:3], states
 
     def _build_compiled(
         self,
@@ -169,7 +180,7 @@ class ObservationBuilder:
         time_frac: float,
         particle_positions: NDArray[np.float64],
         particle_weights: NDArray[np.float64],
-    ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32]]:
+    ) -> tuple[list[dict[str, NDArray[np.float32]]], NDArray[np.float32], NDArray[np.float32]]:
         """:meth:`build` in one compiled kernel (the same values; numpy's cos and sin)."""
         rasters, shared, states = kernels.observations(
             particle_positions,
@@ -180,15 +191,10 @@ class ObservationBuilder:
             np.sin(headings),
             np.ascontiguousarray(readings, dtype=np.bool_),
             float(time_frac),
-            self.center,
-            self.half_extent,
-            float(self.max_speed),
-            self.obstacles,
-            float(self.floorplan.origin[0]),
-            float(self.floorplan.origin[1]),
-            1.0 / self.cell,
+            *self._kernel_constants,
         )
-        return [{"belief": rasters[i], "state": states[i]} for i in range(len(states))], shared
+        obs = [{"belief": rasters[i], "state": states[i]} for i in range(len(states))]
+        return obs, shared, states
 
     def global_state(
         self,

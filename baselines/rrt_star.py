@@ -274,20 +274,48 @@ def sample_points(
     particle_probabilities: FloatArray,
     bias: float,
     jitter: float,
+    particle_cdf: FloatArray | None = None,
 ) -> FloatArray:
     """(n, 2) [m] samples: uniform in the accessible region, a fraction ``bias`` near particles.
 
     A biased sample is a particle picked with ``particle_probabilities`` (M,) (summing to 1)
     plus N(0, ``jitter``²) per axis; it may land in a wall: it only gives a direction to steer.
+    ``particle_cdf`` (M,), if given, is :func:`_choice_cdf` of the probabilities (computed once
+    per plan by the caller).
+
+    Two generator calls: ``rng.random(5 n)`` holds, in order, the bias coin of each sample, the
+    two uniform draws of :meth:`FloorPlan.sample_free` and the particle pick (what ``choice``
+    with ``p`` draws), then ``rng.standard_normal((n, 2))`` the offsets (``normal(0, jitter)``
+    is ``jitter · standard_normal``); without particles or bias only ``rng.random(4 n)``.
     """
-    u = rng.random(n)
-    points = floorplan.sample_free(n, rng, accessible_only=True)
-    if len(particle_positions) and bias > 0:
-        picks = rng.choice(len(particle_positions), size=n, p=particle_probabilities)
-        offsets = rng.normal(0.0, jitter, size=(n, 2))
-        biased = u < bias
+    u, normals = _sample_draws(n, rng, len(particle_positions) > 0 and bias > 0)
+    points = floorplan.free_points(u[n : 2 * n], u[2 * n : 4 * n].reshape(n, 2), True)
+    if len(normals):
+        cdf = _choice_cdf(particle_probabilities) if particle_cdf is None else particle_cdf
+        picks = cdf.searchsorted(u[4 * n :], side="right")
+        offsets = normals * jitter
+        biased = u[:n] < bias
         points[biased] = particle_positions[picks[biased]] + offsets[biased]
     return points
+
+
+_NO_NORMALS = np.zeros((0, 2))  # no element to change: shared by every unbiased block
+
+
+def _sample_draws(n: int, rng: np.random.Generator, biased: bool) -> tuple[FloatArray, FloatArray]:
+    """The draws of :func:`sample_points` for ``n`` samples: ``(uniforms (5n,), normals (n, 2))``
+    if samples may be ``biased`` to particles, else ``(uniforms (4n,), (0, 2) empty)``."""
+    if not biased:
+        return rng.random(4 * n), _NO_NORMALS
+    return rng.random(5 * n), rng.standard_normal((n, 2))
+
+
+def _choice_cdf(probabilities: FloatArray) -> FloatArray:
+    """(M,) the cumulative sum of ``probabilities`` (M,) normalised to end at 1, as
+    ``Generator.choice(M, p=probabilities)`` searches it with its uniform draws."""
+    cdf = np.cumsum(probabilities)
+    cdf /= cdf[-1]
+    return cdf
 
 
 def nearest(nodes: FloatArray, point: FloatArray, expandable: BoolArray) -> int:
@@ -573,6 +601,7 @@ class _Particles(NamedTuple):
 
     positions: FloatArray  # (M, 2) [m]
     probabilities: FloatArray  # (M,) summing to 1 (empty without mass)
+    cdf: FloatArray  # (M,) _choice_cdf(probabilities): how the samples pick particles
     b0: float  # −(Shannon entropy of the probabilities) [nats]
     const: float  # eq. 2 term per node [nats], log(2πeσ²); 0 without mass
     mean_xy: FloatArray | None  # weighted mean [m]; None without mass
@@ -581,13 +610,13 @@ class _Particles(NamedTuple):
 def _particles(pos: FloatArray, w: FloatArray, sigma: float) -> _Particles:
     total = float(w.sum())
     if not total > 0:
-        return _Particles(np.zeros((0, 2)), np.zeros(0), 0.0, 0.0, None)
+        return _Particles(np.zeros((0, 2)), np.zeros(0), np.zeros(0), 0.0, 0.0, None)
     positive = w > 0
     p_all = w[positive] / total
     pos_all = pos[positive]
     b0 = float(np.dot(p_all, np.log(p_all)))
     const = math.log(2.0 * math.pi * math.e * sigma**2)
-    return _Particles(pos_all, p_all, b0, const, p_all @ pos_all)
+    return _Particles(pos_all, p_all, _choice_cdf(p_all), b0, const, p_all @ pos_all)
 
 
 class _Problem(NamedTuple):
@@ -641,7 +670,31 @@ def _draw_samples(problem: _Problem, rng: np.random.Generator) -> FloatArray:
         parts.probabilities,
         config.particle_bias,
         config.particle_jitter,
+        parts.cdf,
     )
+
+
+def _draw_samples_compiled(
+    k: ModuleType, problem: _Problem, rng: np.random.Generator
+) -> FloatArray:
+    """:func:`_draw_samples` with the draws made into points by a kernel: the same points."""
+    parts, config, fp_ = problem.parts, problem.config, problem.floorplan
+    biased = len(parts.positions) > 0 and config.particle_bias > 0
+    uniforms, normals = _sample_draws(_SAMPLE_BLOCK, rng, biased)
+    rect_ids, rect_cdf = fp_.area_cdf(accessible_only=True)
+    samples: FloatArray = k.block_samples(
+        _SAMPLE_BLOCK,
+        uniforms,
+        normals,
+        rect_ids,
+        rect_cdf,
+        fp_.kernel_geometry()[3],
+        parts.cdf,
+        parts.positions,
+        config.particle_bias,
+        config.particle_jitter,
+    )
+    return samples
 
 
 class _Grown(NamedTuple):
@@ -783,7 +836,9 @@ def _result(grown: _Grown, problem: _Problem) -> PlanResult:
     if config.node_cost is None:  # keys are growth costs: Σ costs over the path, root excluded
         acc = grown.keys + grown.depths * (parts.const - parts.b0)
     else:
-        acc = _path_sums(grown.parents, grown.depths, costs)
+        kernels = rrt_kernels()
+        sums = _path_sums if kernels is None else kernels.path_sums
+        acc = sums(grown.parents, grown.depths, costs)
     if config.path_rule == "least_cost":
         leaf = least_cost_node(grown.keys)
     else:
@@ -883,7 +938,7 @@ def _grow_compiled(
     fparams, iparams = _kernel_params(k, problem, sensor)
     blocks, label, ids, bounds = fp_.kernel_geometry()[:4]
     for block_start in range(0, config.n_iterations, _SAMPLE_BLOCK):
-        samples = _draw_samples(problem, rng)
+        samples = _draw_samples_compiled(k, problem, rng)
         it, end = block_start, min(block_start + _SAMPLE_BLOCK, config.n_iterations)
         while True:
             status, it = k.grow(

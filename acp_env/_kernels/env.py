@@ -684,6 +684,38 @@ def pf_resample(
     return new_positions, new_rects
 
 
+@kernel
+def pf_normalise_resample(
+    positions: np.ndarray, rects: np.ndarray, exp_shifted: np.ndarray, u: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``ParticleFilter._normalise_shifted`` then :func:`pf_resample`, given
+    ``exp_shifted`` (N,) = ``exp(log_w - max)`` (numpy's ``exp``): the weights are the
+    exponentials over their sum (numpy's pairwise sum), and systematic resampling with the
+    uniform draw ``u`` gives the new ``(positions, rects)``."""
+    n = exp_shifted.size
+    total = pairwise_sum(exp_shifted, np.int64(0), np.int64(n))
+    cumulative = np.empty(n)  # np.cumsum of the weights exp_shifted / total
+    acc = 0.0
+    for i in range(n):
+        acc += exp_shifted[i] / total
+        cumulative[i] = acc
+    last = cumulative[n - 1]
+    new_positions = np.empty((n, 2))
+    new_rects = np.empty(n, rects.dtype)
+    filled = 0
+    previous = 0.0
+    for i in range(n):  # systematic_resample's copies, written out in place
+        edge = math.ceil((cumulative[i] / last) * n - u)
+        edge = min(max(edge, 0.0), float(n))
+        for _ in range(int(edge - previous)):
+            new_positions[filled, 0] = positions[i, 0]
+            new_positions[filled, 1] = positions[i, 1]
+            new_rects[filled] = rects[i]
+            filled += 1
+        previous = edge
+    return new_positions[:filled], new_rects[:filled]
+
+
 # ------------------------------------------------------------------------------ sensor
 
 
@@ -809,6 +841,25 @@ def grid_masses(
     return mass[:n]
 
 
+@kernel
+def belief_summaries(
+    weights: np.ndarray,
+    rects: np.ndarray,
+    rect_accessible: np.ndarray,
+    positions: np.ndarray,
+    ox: float,
+    oy: float,
+    inv: float,
+    cols: int,
+    rows: int,
+) -> tuple[float, np.ndarray]:
+    """:func:`accessible_mass` and :func:`grid_masses` in one call: ``(mass, cell masses)``."""
+    return (
+        accessible_mass(weights, rects, rect_accessible),
+        grid_masses(positions, weights, ox, oy, inv, cols, rows),
+    )
+
+
 @inline
 def _cell(x: float, y: float, ox: float, oy: float, inv: float, rows: int, cols: int) -> int:
     """``ObservationBuilder.cells`` of one point: flat raster index, clipped to the raster."""
@@ -865,13 +916,16 @@ def observations(
         cells[i] = _cell(robot_xy[i, 0], robot_xy[i, 1], ox, oy, inv, rows, cols)
         counts[cells[i]] += 1
         shared[2, cells[i] // cols, cells[i] % cols] = 1.0
+    hw = rows * cols
     rasters = np.empty((m, 4, rows, cols), np.float32)
+    flat, source = rasters.reshape(m, 4 * hw), shared.reshape(3 * hw)  # flat loops: no slices
     for i in range(m):
-        rasters[i, :3] = shared
-        rasters[i, 3] = 0.0
-        r, c = cells[i] // cols, cells[i] % cols
-        rasters[i, 2, r, c] = 1.0 if counts[cells[i]] > 1 else 0.0
-        rasters[i, 3, r, c] = 1.0
+        for k in range(3 * hw):
+            flat[i, k] = source[k]
+        for k in range(3 * hw, 4 * hw):
+            flat[i, k] = 0.0
+        flat[i, 2 * hw + cells[i]] = 1.0 if counts[cells[i]] > 1 else 0.0
+        flat[i, 3 * hw + cells[i]] = 1.0
     states = np.empty((m, 8), np.float32)
     for i in range(m):
         row = (

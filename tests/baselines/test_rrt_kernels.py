@@ -215,6 +215,56 @@ def test_pairwise_sum_is_numpys_row_sum(n: int) -> None:
         assert _pairwise_sum(np.ascontiguousarray(row), n) == want
 
 
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n_particles=st.sampled_from([1, 7, 400]),
+    bias=st.sampled_from([0.0, 0.25, 1.0]),
+    massless=st.booleans(),
+)
+def test_block_samples_are_sample_points(
+    floorplan: FloorPlan, seed: int, n_particles: int, bias: float, massless: bool
+) -> None:
+    from baselines import rrt_star
+    from baselines._kernels import rrt
+
+    data = np.random.default_rng(seed + 1)
+    pos = floorplan.sample_free(n_particles, data)
+    w = np.zeros(n_particles) if massless else data.random(n_particles) ** 3
+    sensor = RFIDSensor(SensorConfig(), floorplan)
+    config = dataclasses.replace(PLANNER_PROFILES["authors"].tree, particle_bias=bias)
+    problem = rrt_star._problem(pos[0], pos, w, floorplan, sensor, SIGMA, 0.3, config)
+    ref, got = np.random.default_rng(seed), np.random.default_rng(seed)
+    for _ in range(3):  # blocks in a row: the generator must stay in step
+        np.testing.assert_array_equal(
+            rrt_star._draw_samples_compiled(rrt, problem, got), rrt_star._draw_samples(problem, ref)
+        )
+    assert got.bit_generator.state == ref.bit_generator.state
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 300))
+def test_path_sums_are_the_references(seed: int, n: int) -> None:
+    """On trees whose parents may come after their children (as after rewiring)."""
+    from baselines import rrt_star
+    from baselines._kernels import rrt
+
+    rng = np.random.default_rng(seed)
+    grown_parents = np.array([-1] + [int(rng.integers(k)) for k in range(1, n)], dtype=np.int64)
+    label = np.concatenate([[0], 1 + rng.permutation(n - 1)])  # the root stays node 0
+    parents = np.full(n, -1, dtype=np.int64)
+    parents[label[1:]] = label[grown_parents[1:]]
+    depths = np.zeros(n, dtype=np.int64)
+    for k in range(1, n):  # grown order: a parent's depth is known before its child's
+        depths[label[k]] = depths[label[grown_parents[k]]] + 1
+    costs = rng.normal(size=n) * 10.0 ** rng.integers(-3, 3, n)
+    np.testing.assert_array_equal(
+        rrt.path_sums(parents, depths, costs), rrt_star._path_sums(parents, depths, costs)
+    )
+
+
 def _episode_metrics(method: str, profile: str, backend: str) -> dict[str, Any]:
     overrides = {"episode.max_time": 12.0, "filter.n_particles": 400}
     with use_backend(backend):
