@@ -79,6 +79,8 @@ class MacroConfig(_Frozen):
     candidates: int | None = Field(default=8, ge=1, le=100_000)  # K (None: every goal cell)
     allocation: bool = True  # rank and describe cells by the robot's DWAA share
     distance_scale: float = Field(default=10.0, gt=0.0, le=1e4)  # [m] in the ranking score
+    # per-robot credit for the accessible-mass reward term (train.macro, 0: the team's)
+    credit: float = Field(default=0.0, ge=0.0, le=1.0)
 
 
 class EnvConfig(_Frozen):

@@ -50,6 +50,20 @@ inside it: ``R = sum_{j<k} gamma_step^j r_{t+j}``; a learner then discounts deci
 returns exactly. An episode that ends inside a period ends the macro step there (terminated or
 truncated as the env says; the step's ``info["macro_env_steps"]`` says how many env steps ran).
 
+**Per-robot credit** (``credit`` = a in [0, 1], default 0: the team reward above). With a > 0
+the accessible-mass term of the env's reward, ``W · ΔM`` (W = ``reward.accessible_mass``, ΔM the
+decrease of the accessible belief mass this env step, the same for every robot), becomes
+``(1 - a) · W · ΔM + a · W · ΔM · s_i``: robot i's share ``s_i`` of the decrease is the mass its
+own reading removed that no teammate's reading removed too (a difference reward, measured on the
+belief before the step's update), over the mass all readings removed::
+
+    q_k(x) = (P(z=1 | x, robot k) - fp) / (1 - fp)      (0 for a failed or a detecting robot)
+    s_i = sum_x w(x) q_i(x) prod_{k != i} (1 - q_k(x)) / sum_x w(x) (1 - prod_k (1 - q_k(x)))
+
+over the accessible particles x (weights w); sum_i s_i <= 1, the overlap of two robots' readings
+is credited to neither. The other reward terms (time, contacts) stay the team's. It is
+shaping for learning only: the evaluation metrics and :class:`MacroPolicy` do not depend on it.
+
 **Infos**: the last env step's, with the event counts (``collisions_robot_robot``,
 ``collisions_robot_wall``) summed over the period and ``detected`` true if any step detected.
 
@@ -364,10 +378,15 @@ class MacroActionEnv(SpacesWrapper):
     current goals (the ends of their planned paths) fill feature 4 of the learners' goals.
     """
 
-    def __init__(self, env: ParallelEnv, gamma_step: float = 1.0, **controller: Any) -> None:
+    def __init__(
+        self, env: ParallelEnv, gamma_step: float = 1.0, credit: float = 0.0, **controller: Any
+    ) -> None:
         super().__init__(env)
         if not 0.0 < gamma_step <= 1.0:
             raise ValueError(f"macro gamma_step must be in (0, 1], got {gamma_step}")
+        if not 0.0 <= credit <= 1.0:
+            raise ValueError(f"macro credit must be in [0, 1], got {credit}")
+        self.credit = float(credit)
         self.controller = MacroController(env, **controller)
         self.gamma_step = gamma_step
         self.decision_gamma = gamma_step**self.controller.steps_per_decision
@@ -417,7 +436,10 @@ class MacroActionEnv(SpacesWrapper):
         discount, n_steps = 1.0, 0
         while n_steps < self.controller.steps_per_decision:
             n_steps += 1
+            before = self._belief_before() if self.credit > 0 else None
             _, rewards, terms, truncs, infos = self.env.step(self.controller.commands(live))
+            if before is not None:
+                rewards = self._credited(rewards, *before)
             for a in live:
                 totals[a] += discount * float(rewards[a])
                 for key in EVENT_KEYS:
@@ -434,6 +456,56 @@ class MacroActionEnv(SpacesWrapper):
         # the episode ended: the final observation of every robot that was live
         obs = self._observe(self.agents or live)
         return obs, totals, terms, truncs, out_infos
+
+    def _belief_before(self) -> tuple[FloatArray, FloatArray, float]:
+        """The accessible particles (positions, weights) and the accessible mass before a step."""
+        env = self.controller.env
+        pf = env.belief
+        positions = np.array(pf.positions, dtype=np.float64)
+        reach = env.floorplan.is_accessible(positions)
+        weights = np.array(pf.weights, dtype=np.float64)[reach]
+        return positions[reach], weights, float(env._summary.accessible_mass)
+
+    def shares(self, positions: FloatArray, weights: FloatArray) -> FloatArray:
+        """(m,) each robot's share ``s_i`` of the mass this step's readings removed (module
+        docstring, "Per-robot credit"), from the robots' positions and readings now."""
+        env = self.controller.env
+        sensor = env.sensor
+        m = self.controller.m
+        q = np.zeros((m, len(weights)))
+        informative = 1.0 - sensor.fp
+        robots = env.robot_positions
+        for k in range(m):
+            if env.alive[k] and not env._readings[k] and informative > 0:
+                p = sensor.detection_probability(robots[k], positions)
+                q[k] = np.clip((p - sensor.fp) / informative, 0.0, 1.0)
+        miss = 1.0 - q
+        removed = float(np.sum(weights * (1.0 - np.prod(miss, axis=0))))
+        if not removed > 0:
+            return np.zeros(m)
+        out = np.empty(m)
+        for i in range(m):
+            others = np.prod(np.delete(miss, i, axis=0), axis=0) if m > 1 else 1.0
+            out[i] = float(np.sum(weights * q[i] * others)) / removed
+        return out
+
+    def _credited(
+        self,
+        rewards: Mapping[AgentID, float],
+        positions: FloatArray,
+        weights: FloatArray,
+        mass_before: float,
+    ) -> dict[AgentID, float]:
+        """The step's rewards with the mass term split by :meth:`shares` (weight ``credit``)."""
+        env = self.controller.env
+        w = float(env.config.reward.accessible_mass)
+        decrease = mass_before - float(env._summary.accessible_mass)
+        s = self.shares(positions, weights)
+        out = {}
+        for a, r in rewards.items():
+            i = self.controller.agents.index(a)
+            out[a] = float(r) + self.credit * w * decrease * (s[i] - 1.0)
+        return out
 
 
 class MacroPolicy:

@@ -500,3 +500,54 @@ def test_action_space_ablation_only_unranks_the_candidates() -> None:
     assert grid.env.macro is not None and main.env.macro is not None
     assert grid.env.macro.candidates is None and main.env.macro.candidates == 8
     assert grid.env.overrides == main.env.overrides and grid.policy == main.policy
+
+
+# ---------------------------------------------------------------------- per-robot credit
+
+
+def test_credit_shares_are_each_robots_marginal_removal() -> None:
+    env = MacroActionEnv(_env(), period_s=0.6, cell=1.2, credit=1.0)
+    env.reset(seed=5)
+    base = env.unwrapped
+    positions = np.array([[1.0, 1.0], [1.05, 1.0], [4.0, 2.0], [5.5, 0.5]])
+    weights = np.full(len(positions), 0.25)
+    base.world.positions[:] = positions  # robots 0, 1 on the first particle, 2 on the third
+    base._readings[:] = False
+    s = env.shares(positions, weights)
+    q = np.array(
+        [
+            (base.sensor.detection_probability(p, positions) - base.sensor.fp)
+            / (1 - base.sensor.fp)
+            for p in positions
+        ]
+    ).clip(0, 1)
+    removed = np.sum(weights * (1 - np.prod(1 - q, axis=0)))
+    for i in range(4):
+        alone = np.sum(weights * q[i] * np.prod(np.delete(1 - q, i, axis=0), axis=0))
+        assert s[i] == pytest.approx(alone / removed)
+    assert s.sum() <= 1.0 + 1e-12 and s[2] > s[0] and s[0] == pytest.approx(s[1], rel=0.2)
+    base._readings[2] = True  # a detecting robot removes no mass: no share
+    assert env.shares(positions, weights)[2] == 0.0
+
+
+def test_credit_splits_only_the_mass_term_and_leaves_the_episode_unchanged() -> None:
+    scenario = {"reward.accessible_mass": 100.0, "reward.time": 0.5}
+    team = MacroActionEnv(_env(**scenario), period_s=0.6, cell=1.2)
+    mine = MacroActionEnv(_env(**scenario), period_s=0.6, cell=1.2, credit=1.0)
+    half = MacroActionEnv(_env(**scenario), period_s=0.6, cell=1.2, credit=0.5)
+    for env in (team, mine, half):
+        env.reset(seed=2)
+    differs = False
+    while team.agents:
+        acts = dict.fromkeys(team.agents, 0)
+        obs_t, r_t, *_ = team.step(acts)
+        obs_m, r_m, *_ = mine.step(acts)
+        _, r_h, *_ = half.step(acts)
+        for a in r_t:
+            assert r_h[a] == pytest.approx(0.5 * (r_t[a] + r_m[a]))
+        differs |= any(abs(r_m[a] - r_t[a]) > 1e-9 for a in r_t)
+        assert all(np.array_equal(obs_t[a]["goals"], obs_m[a]["goals"]) for a in obs_t)
+    assert differs and mine.agents == [] and half.agents == []
+    assert team.unwrapped.episode_metrics() == mine.unwrapped.episode_metrics()
+    with pytest.raises(ValueError, match="credit"):
+        MacroActionEnv(_env(), credit=1.5)
