@@ -81,6 +81,8 @@ class MacroConfig(_Frozen):
     distance_scale: float = Field(default=10.0, gt=0.0, le=1e4)  # [m] in the ranking score
     # per-robot credit for the accessible-mass reward term (train.macro, 0: the team's)
     credit: float = Field(default=0.0, ge=0.0, le=1.0)
+    # a 'team' observation key for a centralised critic (train.central; policy.critic: central)
+    critic_state: bool = False
 
 
 class EnvConfig(_Frozen):
@@ -167,6 +169,9 @@ class PolicyConfig(_Frozen):
     # macro actions with ranked candidates (PPO): the initial probability of candidate 0, the
     # top-ranked goal (the other K - 1 share the rest equally); None: SB3's near-uniform start
     top_candidate_prior: float | None = Field(default=None, gt=0.0, lt=1.0)
+    # the value function: 'shared' (SB3's, on the actor's observation) or 'central' (train.central:
+    # also on the macro observation's critic-only 'team' key, env.macro.critic_state: true)
+    critic: Literal["shared", "central"] = "shared"
 
     @model_validator(mode="after")
     def _check(self) -> PolicyConfig:
@@ -318,6 +323,16 @@ class TrainConfig(_Frozen):
             raise ValueError(
                 "policy.top_candidate_prior needs PPO over ranked macro candidates "
                 "(env.macro.candidates: an integer)"
+            )
+        if self.policy.critic == "central" and (
+            self.algorithm != "ppo"
+            or self.env.macro is None
+            or not self.env.macro.critic_state
+            or self.policy.extractor != "combined"
+        ):
+            raise ValueError(
+                "policy.critic: central needs PPO over macro actions with env.macro.critic_state: "
+                "true and policy.extractor: combined"
             )
         if self.algorithm == "ppo" and self.hyperparameters.n_steps * self.n_slots < 2:
             raise ValueError("ppo.n_steps x slots must be > 1 (SB3 needs 2 samples per rollout)")

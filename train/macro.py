@@ -44,6 +44,13 @@ accessible belief in the cell.
     8 1 if this cell is the robot's current goal
     9 the accessible belief mass in the cell, as a fraction of all of it
 
+**Critic input** (``critic_state=True``): the observation gets a third key, ``team``, the
+team's situation for a centralised (MAPPO-style) value function (:mod:`train.central`; the actor
+does not read it): the accessible belief mass in each of the G goal cells (absolute, so it says
+how much is left), every robot's position (x, y normalised by the map's extent, in robot
+order), its current goal cell's point (the same; 0 without a goal) and a one-hot of this
+robot's index: ``Box(0, 1, (G + 5 m,))``.
+
 **Reward** (per robot, the team's): the env's reward summed over the macro period, discounted
 inside it: ``R = sum_{j<k} gamma_step^j r_{t+j}``; a learner then discounts decisions by
 ``gamma_step^k`` (:attr:`MacroActionEnv.decision_gamma`), so returns equal the env's discounted
@@ -195,6 +202,7 @@ class MacroController:
         distance_scale: float = 10.0,
         tolerance: float = 0.35,
         stuck_time_s: float = 1.0,
+        critic_state: bool = False,
     ) -> None:
         self.env = env.unwrapped
         dt = self.env.dt
@@ -228,12 +236,15 @@ class MacroController:
         self.p_end = np.array(cfg.coordination.p_end, dtype=float)
         b = self.env.floorplan.bounds
         self._extent = np.array([b.x1 - b.x0, b.y1 - b.y0], dtype=float)
-        self.observation_space = spaces.Dict(
-            {
-                "goals": spaces.Box(0.0, 1.0, (self.n_candidates, N_FEATURES), np.float32),
-                "state": self.env.observation_space(self.agents[0])["state"],
-            }
-        )
+        self.critic_state = critic_state
+        self._origin = np.array([b.x0, b.y0], dtype=float)
+        obs_spaces: dict[str, spaces.Space[Any]] = {
+            "goals": spaces.Box(0.0, 1.0, (self.n_candidates, N_FEATURES), np.float32),
+            "state": self.env.observation_space(self.agents[0])["state"],
+        }
+        if critic_state:
+            obs_spaces["team"] = spaces.Box(0.0, 1.0, (g + 5 * self.m,), np.float32)
+        self.observation_space = spaces.Dict(obs_spaces)
         self.action_space = spaces.Discrete(self.n_candidates)
         self.reset()
 
@@ -317,7 +328,21 @@ class MacroController:
                 "goals": feats[self.candidates[i]].astype(np.float32),
                 "state": np.asarray(state[i], dtype=np.float32),
             }
+            if self.critic_state:
+                obs[agent]["team"] = self._team(total, positions, i)
         return {a: obs[a] for a in wanted}
+
+    def _team(self, total: FloatArray, positions: FloatArray, i: int) -> NDArray[np.float32]:
+        """The ``team`` key of robot ``i``'s observation (module docstring, "Critic input")."""
+        scale = np.maximum(self._extent, 1e-9)
+        where = np.clip((positions - self._origin) / scale, 0.0, 1.0)
+        goals = np.zeros((self.m, 2))
+        has = self.goal_cells >= 0
+        goals[has] = np.clip((self.grid.points[self.goal_cells[has]] - self._origin) / scale, 0, 1)
+        me = np.zeros(self.m)
+        me[i] = 1.0
+        parts = [np.clip(total, 0.0, 1.0), where.ravel(), goals.ravel(), me]
+        return np.concatenate(parts).astype(np.float32)
 
     def _rank(self, mass: FloatArray, lengths: FloatArray) -> NDArray[np.int64]:
         """Goal cells by decreasing ``mass / (1 + length / distance_scale)``, then nearest."""
@@ -572,7 +597,7 @@ class MacroPolicy:
                 paths = getattr(self.teammate, "paths", {})
                 self.controller.note_goals(self.scripted, paths)
             obs = self.controller.observe(live)
-            batch = {key: np.stack([obs[a][key] for a in live]) for key in ("goals", "state")}
+            batch = {key: np.stack([obs[a][key] for a in live]) for key in obs[live[0]]}
             chosen = np.asarray(self.choose(batch)).reshape(-1)
             self.controller.decide({a: int(chosen[j]) for j, a in enumerate(live)})
             self.forward_ms.append(1e3 * (time.perf_counter() - t0))

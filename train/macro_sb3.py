@@ -19,7 +19,7 @@ from train.macro import MacroPolicy
 
 __all__ = ["ModelChooser", "make_macro_sb3_policy"]
 
-MACRO_KEYS = ("period_s", "cell", "candidates", "allocation", "distance_scale")
+MACRO_KEYS = ("period_s", "cell", "candidates", "allocation", "distance_scale", "critic_state")
 
 
 class ModelChooser:

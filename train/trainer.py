@@ -160,8 +160,13 @@ def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
         hyperparameters["learning_rate"] = LinearSchedule(
             hyperparameters["learning_rate"], end, 1.0
         )
+    policy: Any = "MultiInputPolicy"
+    if config.policy.critic == "central":
+        from train.central import CentralCriticPolicy
+
+        policy = CentralCriticPolicy
     model: BaseAlgorithm = algorithm(
-        "MultiInputPolicy",
+        policy,
         venv,
         seed=config.seed,
         device=config.device,

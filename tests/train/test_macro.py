@@ -551,3 +551,60 @@ def test_credit_splits_only_the_mass_term_and_leaves_the_episode_unchanged() -> 
     assert team.unwrapped.episode_metrics() == mine.unwrapped.episode_metrics()
     with pytest.raises(ValueError, match="credit"):
         MacroActionEnv(_env(), credit=1.5)
+
+
+# ---------------------------------------------------------------------- centralised critic
+
+
+def test_critic_state_key_describes_the_team() -> None:
+    env = MacroActionEnv(_env(), period_s=0.6, cell=1.2, critic_state=True)
+    obs, _ = env.reset(seed=4)
+    g, m = env.controller.grid.n_goals, env.controller.m
+    assert env.observation_space("robot_0")["team"].shape == (g + 5 * m,)
+    for i, agent in enumerate(env.agents):
+        team = obs[agent]["team"]
+        assert env.observation_space(agent).contains(obs[agent])
+        np.testing.assert_array_equal(team[g + 4 * m :], np.eye(m)[i])
+        np.testing.assert_array_equal(team[: g + 4 * m], obs["robot_0"]["team"][: g + 4 * m])
+    total, _ = env.controller._belief_masses()
+    np.testing.assert_allclose(obs["robot_0"]["team"][:g], total, atol=1e-6)
+    plain = MacroActionEnv(_env(), period_s=0.6, cell=1.2)
+    assert "team" not in plain.reset(seed=4)[0]["robot_0"]
+
+
+def test_central_critic_acts_on_the_robots_own_observation(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    import torch
+
+    from train.central import CentralCriticPolicy
+    from train.config import TrainConfigError
+    from train.trainer import _fresh, make_vec_env
+
+    raw = _tiny_macro(small_scenario, tmp_path)
+    central = {"env.macro.critic_state": True, "policy.critic": "central", "eval.every": 0}
+    cfg = load_train_config(raw, {**central, "policy.top_candidate_prior": 0.7})
+    venv = make_vec_env(cfg)
+    venv.seed(0)
+    model = _fresh(cfg, venv)
+    assert isinstance(model.policy, CentralCriticPolicy)
+    obs = venv.reset()
+    venv.close()
+    torch.manual_seed(0)
+    for p in model.policy.parameters():  # move off the initialisation: every weight matters
+        p.data.add_(0.3 * torch.randn_like(p))
+    other = {**obs, "team": np.random.default_rng(0).random(obs["team"].shape).astype(np.float32)}
+    with torch.no_grad():
+        t, _ = model.policy.obs_to_tensor(obs)
+        u, _ = model.policy.obs_to_tensor(other)
+        probs = model.policy.get_distribution(t).distribution.probs
+        values = model.policy.predict_values(t)
+        assert torch.equal(probs, model.policy.get_distribution(u).distribution.probs)
+        assert not torch.allclose(values, model.policy.predict_values(u))
+    result = train(load_train_config(raw, central), tmp_path / "run")
+    env = acp_env.parallel_env(small_scenario, overrides={"episode.max_time": 20.0})
+    policy = make_sb3_policy(env, model=result.model_path)
+    assert isinstance(policy, MacroPolicy) and policy.controller.critic_state
+    assert run_episode(env, policy, seed=7).metrics["n_decisions"] == 20
+    with pytest.raises(TrainConfigError, match="critic_state"):
+        load_train_config(raw, {"policy.critic": "central"})
