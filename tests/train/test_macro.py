@@ -608,3 +608,34 @@ def test_central_critic_acts_on_the_robots_own_observation(
     assert run_episode(env, policy, seed=7).metrics["n_decisions"] == 20
     with pytest.raises(TrainConfigError, match="critic_state"):
         load_train_config(raw, {"policy.critic": "central"})
+
+
+@pytest.mark.parametrize(
+    ("name", "term"),
+    [
+        ("macro_short", None),
+        ("macro_no_time", "reward.time"),
+        ("macro_no_contact", "reward.collision"),
+    ],
+)
+def test_reward_ablations_of_the_chosen_design_remove_one_term(name: str, term: str | None) -> None:
+    from acp_env.config import config_dir
+
+    main = load_train_config(config_dir() / "train" / "macro_two_rooms.yaml")
+    ablation = load_train_config(config_dir() / "train" / "ablations" / f"{name}.yaml")
+    changed = {
+        k for k in main.env.overrides if main.env.overrides[k] != ablation.env.overrides.get(k)
+    }
+    assert changed == ({term} if term else set())
+    if term:
+        assert ablation.env.overrides[term] == 0.0
+    assert ablation.env.macro == main.env.macro and ablation.policy == main.policy
+    assert ablation.seed == main.seed and ablation.env.copies == main.env.copies
+    assert ablation.eval.modes == ("mean", "sampled") and ablation.eval.first_seed == 1_000_000
+    a, m = ablation.hyperparameters, main.hyperparameters
+    assert a.model_dump(exclude={"learning_rate_end"}) == m.model_dump(
+        exclude={"learning_rate_end"}
+    )
+    fraction = ablation.total_steps / main.total_steps
+    expected_end = m.learning_rate + fraction * (m.learning_rate_end - m.learning_rate)
+    assert a.learning_rate_end == pytest.approx(expected_end, rel=1e-4)
