@@ -639,3 +639,31 @@ def test_reward_ablations_of_the_chosen_design_remove_one_term(name: str, term: 
     fraction = ablation.total_steps / main.total_steps
     expected_end = m.learning_rate + fraction * (m.learning_rate_end - m.learning_rate)
     assert a.learning_rate_end == pytest.approx(expected_end, rel=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("name", "credit", "central", "gamma"),
+    [
+        ("learn_prior06", 0.0, False, 0.994),
+        ("learn_credit", 1.0, False, 0.994),
+        ("learn_credit_g097", 1.0, False, 0.97),
+        ("learn_central_credit", 1.0, True, 0.994),
+    ],
+)
+def test_learning_runs_change_only_their_levers(
+    name: str, credit: float, central: bool, gamma: float
+) -> None:
+    from acp_env.config import config_dir
+
+    main = load_train_config(config_dir() / "train" / "macro_two_rooms.yaml")
+    run = load_train_config(config_dir() / "train" / "ablations" / f"{name}.yaml")
+    assert run.env.overrides == main.env.overrides and run.seed == main.seed
+    assert run.env.macro is not None and main.env.macro is not None
+    assert run.env.macro.model_dump(exclude={"credit", "critic_state"}) == (
+        main.env.macro.model_dump(exclude={"credit", "critic_state"})
+    )
+    assert run.env.macro.credit == credit and run.env.macro.critic_state == central
+    assert run.policy.critic == ("central" if central else "shared")
+    assert run.policy.top_candidate_prior == 0.6 and run.hyperparameters.gamma == gamma
+    assert run.hyperparameters.learning_rate == 3e-4
+    assert run.eval.reference == "macro_greedy" and run.eval.modes == ("mean", "sampled")
