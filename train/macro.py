@@ -623,7 +623,9 @@ class MacroPolicy:
 
     def metrics(self) -> dict[str, Any]:
         """``mean_policy_ms``/``p95_policy_ms`` per decision (observation + choice),
-        ``n_decisions``, ``top_candidate_frac``, then the teammates' metrics."""
+        ``n_decisions``, ``top_candidate_frac``, with a model's chooser
+        ``top_candidate_prob_mean``/``_min`` (its probability of the top-ranked candidate over
+        the episode's robot decisions), then the teammates' metrics."""
         times = np.asarray(self.forward_ms)
         out: dict[str, Any] = {
             "mean_policy_ms": float(times.mean()) if len(times) else float("nan"),
@@ -632,6 +634,10 @@ class MacroPolicy:
             # robot decisions that took candidate 0 (with ranked candidates: the top-ranked goal)
             "top_candidate_frac": self._top_choices / self._choices if self._choices else None,
         }
+        top = getattr(self.choose, "top_probabilities", None)
+        if top:  # a model's chooser: how sure it was of the top-ranked candidate
+            out["top_candidate_prob_mean"] = float(np.mean(top))
+            out["top_candidate_prob_min"] = float(np.min(top))
         teammate_metrics = getattr(self.teammate, "metrics", None)
         if callable(teammate_metrics):
             out.update(teammate_metrics())

@@ -44,8 +44,10 @@ class ModelChooser:
         self.normalizer = normalizer
         self.torch_threads = torch_threads
         self._rng = np.random.default_rng(seed)
+        self.top_probabilities: list[float] = []  # P(candidate 0) of every robot decision
 
     def reset(self, seed: int | None = None) -> None:
+        self.top_probabilities = []
         if seed is not None:
             self._rng = np.random.default_rng(seed)
 
@@ -67,6 +69,7 @@ class ModelChooser:
 
     def __call__(self, batch: dict[str, NDArray[np.float32]]) -> NDArray[np.int64]:
         probs = self.probabilities(batch)
+        self.top_probabilities.extend(probs[:, 0].tolist())
         if self.deterministic:
             best: NDArray[np.int64] = np.argmax(probs, axis=1)
             return best

@@ -343,6 +343,22 @@ def test_model_chooser_samples_from_the_policy_distribution(
     sampler.reset(seed=3)
     again = np.stack([sampler(batch) for _ in range(4000)])
     assert np.array_equal(draws, again)
+    # the episode's metrics say how sure the model was of the top-ranked candidate
+    plain = acp_env.parallel_env(small_scenario, overrides={"episode.max_time": 5.0})
+    acting = make_sb3_policy(plain, model=result.model_path)
+    metrics = run_episode(plain, acting, seed=1).metrics
+    assert isinstance(acting, MacroPolicy) and isinstance(acting.choose, ModelChooser)
+    top = np.asarray(acting.choose.top_probabilities)
+    assert len(top) == 2 * metrics["n_decisions"]  # two robots per decision, this episode only
+    assert metrics["top_candidate_prob_mean"] == pytest.approx(top.mean())
+    assert metrics["top_candidate_prob_min"] == pytest.approx(top.min())
+    assert (
+        "top_candidate_prob_mean" not in run_episode(plain, _greedy_policy(plain), seed=1).metrics
+    )
+
+
+def _greedy_policy(env: Any) -> MacroPolicy:
+    return MacroPolicy(env, _greedy_rule, period_s=1.0, cell=1.0, candidates=4)
 
 
 def test_macro_config_errors_name_the_field(small_scenario: ScenarioConfig, tmp_path: Path) -> None:
