@@ -88,8 +88,19 @@ def test_learned_vs_dwaa_evaluates_the_shipped_model_beside_pf_dwaa() -> None:
 def test_learned_mixed_team_evaluates_one_learner_beside_pf_dwaa() -> None:
     config = load_experiment("learned_mixed_team").config
     seeds = load_experiment("learned_vs_dwaa").config.seeds
-    assert len(config.seeds) >= 10 and set(config.seeds) <= set(seeds)  # the same seeds
-    for m in config.methods:
-        if m.name == "sb3" and m.options["model"] != "models/macro_mixed_two_rooms":
-            assert m.options["controlled"] == ["robot_0"]
-            assert m.options["teammate_options"] == {"reachable_only": True}
+    assert config.seeds == seeds  # the same 20 held-out seeds
+    methods = {m.key: m for m in config.methods}
+    assert set(methods) == {
+        "pf_dwaa_reachable",
+        "mixed_1_learned",
+        "mixed_1_learned_tuned",
+        "learned",
+    }
+    assert methods["pf_dwaa_reachable"].options.get("reachable_only") is True
+    mixed = methods["mixed_1_learned"].options
+    assert mixed["controlled"] == ["robot_0"] and mixed["model"] == "models/macro_two_rooms"
+    assert mixed["teammate_options"] == {"reachable_only": True}
+    tuned = json.loads((REPO / "models" / "macro_mixed_two_rooms" / "policy.json").read_text())
+    assert tuned["controlled"] == ["robot_0"]
+    assert tuned["teammate_options"] == {"reachable_only": True}
+    assert methods["learned"].options == {"model": "models/macro_two_rooms"}
