@@ -23,7 +23,7 @@ methods:
   - {name: sb3, label: credit_g097_sampled, model: runs/learn_credit_g097/checkpoints/step_000000102400, deterministic: false}
   - {name: sb3, label: central_credit, model: runs/learn_central_credit/checkpoints/step_000000102400}
   - {name: sb3, label: central_credit_sampled, model: runs/learn_central_credit/checkpoints/step_000000102400, deterministic: false}
-  - {name: sb3, label: central_credit_long, model: runs/learn_central_credit_long/checkpoints/step_000000401408}
-  - {name: sb3, label: central_credit_long_sampled, model: runs/learn_central_credit_long/checkpoints/step_000000401408, deterministic: false}
+  - {name: sb3, label: central_credit_long, model: runs/learn_central_credit_long/checkpoints/step_000000606208}
+  - {name: sb3, label: central_credit_long_sampled, model: runs/learn_central_credit_long/checkpoints/step_000000606208, deterministic: false}
 seeds: [3000000, 3000001, 3000002, 3000003, 3000004]
 episode: {mode: clear, max_time: 600.0}
