@@ -44,11 +44,32 @@ accessible belief in the cell.
     8 1 if this cell is the robot's current goal
     9 the accessible belief mass in the cell, as a fraction of all of it
 
+**Critic input** (``critic_state=True``): the observation gets a third key, ``team``, the
+team's situation for a centralised (MAPPO-style) value function (:mod:`train.central`; the actor
+does not read it): the accessible belief mass in each of the G goal cells (absolute, so it says
+how much is left), every robot's position (x, y normalised by the map's extent, in robot
+order), its current goal cell's point (the same; 0 without a goal) and a one-hot of this
+robot's index: ``Box(0, 1, (G + 5 m,))``.
+
 **Reward** (per robot, the team's): the env's reward summed over the macro period, discounted
 inside it: ``R = sum_{j<k} gamma_step^j r_{t+j}``; a learner then discounts decisions by
 ``gamma_step^k`` (:attr:`MacroActionEnv.decision_gamma`), so returns equal the env's discounted
 returns exactly. An episode that ends inside a period ends the macro step there (terminated or
 truncated as the env says; the step's ``info["macro_env_steps"]`` says how many env steps ran).
+
+**Per-robot credit** (``credit`` = a in [0, 1], default 0: the team reward above). With a > 0
+the accessible-mass term of the env's reward, ``W · ΔM`` (W = ``reward.accessible_mass``, ΔM the
+decrease of the accessible belief mass this env step, the same for every robot), becomes
+``(1 - a) · W · ΔM + a · W · ΔM · s_i``: robot i's share ``s_i`` of the decrease is the mass its
+own reading removed that no teammate's reading removed too (a difference reward, measured on the
+belief before the step's update), over the mass all readings removed::
+
+    q_k(x) = (P(z=1 | x, robot k) - fp) / (1 - fp)      (0 for a failed or a detecting robot)
+    s_i = sum_x w(x) q_i(x) prod_{k != i} (1 - q_k(x)) / sum_x w(x) (1 - prod_k (1 - q_k(x)))
+
+over the accessible particles x (weights w); sum_i s_i <= 1, the overlap of two robots' readings
+is credited to neither. The other reward terms (time, contacts) stay the team's. It is
+shaping for learning only: the evaluation metrics and :class:`MacroPolicy` do not depend on it.
 
 **Infos**: the last env step's, with the event counts (``collisions_robot_robot``,
 ``collisions_robot_wall``) summed over the period and ``detected`` true if any step detected.
@@ -181,6 +202,7 @@ class MacroController:
         distance_scale: float = 10.0,
         tolerance: float = 0.35,
         stuck_time_s: float = 1.0,
+        critic_state: bool = False,
     ) -> None:
         self.env = env.unwrapped
         dt = self.env.dt
@@ -214,12 +236,15 @@ class MacroController:
         self.p_end = np.array(cfg.coordination.p_end, dtype=float)
         b = self.env.floorplan.bounds
         self._extent = np.array([b.x1 - b.x0, b.y1 - b.y0], dtype=float)
-        self.observation_space = spaces.Dict(
-            {
-                "goals": spaces.Box(0.0, 1.0, (self.n_candidates, N_FEATURES), np.float32),
-                "state": self.env.observation_space(self.agents[0])["state"],
-            }
-        )
+        self.critic_state = critic_state
+        self._origin = np.array([b.x0, b.y0], dtype=float)
+        obs_spaces: dict[str, spaces.Space[Any]] = {
+            "goals": spaces.Box(0.0, 1.0, (self.n_candidates, N_FEATURES), np.float32),
+            "state": self.env.observation_space(self.agents[0])["state"],
+        }
+        if critic_state:
+            obs_spaces["team"] = spaces.Box(0.0, 1.0, (g + 5 * self.m,), np.float32)
+        self.observation_space = spaces.Dict(obs_spaces)
         self.action_space = spaces.Discrete(self.n_candidates)
         self.reset()
 
@@ -303,7 +328,21 @@ class MacroController:
                 "goals": feats[self.candidates[i]].astype(np.float32),
                 "state": np.asarray(state[i], dtype=np.float32),
             }
+            if self.critic_state:
+                obs[agent]["team"] = self._team(total, positions, i)
         return {a: obs[a] for a in wanted}
+
+    def _team(self, total: FloatArray, positions: FloatArray, i: int) -> NDArray[np.float32]:
+        """The ``team`` key of robot ``i``'s observation (module docstring, "Critic input")."""
+        scale = np.maximum(self._extent, 1e-9)
+        where = np.clip((positions - self._origin) / scale, 0.0, 1.0)
+        goals = np.zeros((self.m, 2))
+        has = self.goal_cells >= 0
+        goals[has] = np.clip((self.grid.points[self.goal_cells[has]] - self._origin) / scale, 0, 1)
+        me = np.zeros(self.m)
+        me[i] = 1.0
+        parts = [np.clip(total, 0.0, 1.0), where.ravel(), goals.ravel(), me]
+        return np.concatenate(parts).astype(np.float32)
 
     def _rank(self, mass: FloatArray, lengths: FloatArray) -> NDArray[np.int64]:
         """Goal cells by decreasing ``mass / (1 + length / distance_scale)``, then nearest."""
@@ -364,10 +403,15 @@ class MacroActionEnv(SpacesWrapper):
     current goals (the ends of their planned paths) fill feature 4 of the learners' goals.
     """
 
-    def __init__(self, env: ParallelEnv, gamma_step: float = 1.0, **controller: Any) -> None:
+    def __init__(
+        self, env: ParallelEnv, gamma_step: float = 1.0, credit: float = 0.0, **controller: Any
+    ) -> None:
         super().__init__(env)
         if not 0.0 < gamma_step <= 1.0:
             raise ValueError(f"macro gamma_step must be in (0, 1], got {gamma_step}")
+        if not 0.0 <= credit <= 1.0:
+            raise ValueError(f"macro credit must be in [0, 1], got {credit}")
+        self.credit = float(credit)
         self.controller = MacroController(env, **controller)
         self.gamma_step = gamma_step
         self.decision_gamma = gamma_step**self.controller.steps_per_decision
@@ -417,7 +461,10 @@ class MacroActionEnv(SpacesWrapper):
         discount, n_steps = 1.0, 0
         while n_steps < self.controller.steps_per_decision:
             n_steps += 1
+            before = self._belief_before() if self.credit > 0 else None
             _, rewards, terms, truncs, infos = self.env.step(self.controller.commands(live))
+            if before is not None:
+                rewards = self._credited(rewards, *before)
             for a in live:
                 totals[a] += discount * float(rewards[a])
                 for key in EVENT_KEYS:
@@ -434,6 +481,56 @@ class MacroActionEnv(SpacesWrapper):
         # the episode ended: the final observation of every robot that was live
         obs = self._observe(self.agents or live)
         return obs, totals, terms, truncs, out_infos
+
+    def _belief_before(self) -> tuple[FloatArray, FloatArray, float]:
+        """The accessible particles (positions, weights) and the accessible mass before a step."""
+        env = self.controller.env
+        pf = env.belief
+        positions = np.array(pf.positions, dtype=np.float64)
+        reach = env.floorplan.is_accessible(positions)
+        weights = np.array(pf.weights, dtype=np.float64)[reach]
+        return positions[reach], weights, float(env._summary.accessible_mass)
+
+    def shares(self, positions: FloatArray, weights: FloatArray) -> FloatArray:
+        """(m,) each robot's share ``s_i`` of the mass this step's readings removed (module
+        docstring, "Per-robot credit"), from the robots' positions and readings now."""
+        env = self.controller.env
+        sensor = env.sensor
+        m = self.controller.m
+        q = np.zeros((m, len(weights)))
+        informative = 1.0 - sensor.fp
+        robots = env.robot_positions
+        for k in range(m):
+            if env.alive[k] and not env._readings[k] and informative > 0:
+                p = sensor.detection_probability(robots[k], positions)
+                q[k] = np.clip((p - sensor.fp) / informative, 0.0, 1.0)
+        miss = 1.0 - q
+        removed = float(np.sum(weights * (1.0 - np.prod(miss, axis=0))))
+        if not removed > 0:
+            return np.zeros(m)
+        out = np.empty(m)
+        for i in range(m):
+            others = np.prod(np.delete(miss, i, axis=0), axis=0) if m > 1 else 1.0
+            out[i] = float(np.sum(weights * q[i] * others)) / removed
+        return out
+
+    def _credited(
+        self,
+        rewards: Mapping[AgentID, float],
+        positions: FloatArray,
+        weights: FloatArray,
+        mass_before: float,
+    ) -> dict[AgentID, float]:
+        """The step's rewards with the mass term split by :meth:`shares` (weight ``credit``)."""
+        env = self.controller.env
+        w = float(env.config.reward.accessible_mass)
+        decrease = mass_before - float(env._summary.accessible_mass)
+        s = self.shares(positions, weights)
+        out = {}
+        for a, r in rewards.items():
+            i = self.controller.agents.index(a)
+            out[a] = float(r) + self.credit * w * decrease * (s[i] - 1.0)
+        return out
 
 
 class MacroPolicy:
@@ -500,7 +597,7 @@ class MacroPolicy:
                 paths = getattr(self.teammate, "paths", {})
                 self.controller.note_goals(self.scripted, paths)
             obs = self.controller.observe(live)
-            batch = {key: np.stack([obs[a][key] for a in live]) for key in ("goals", "state")}
+            batch = {key: np.stack([obs[a][key] for a in live]) for key in obs[live[0]]}
             chosen = np.asarray(self.choose(batch)).reshape(-1)
             self.controller.decide({a: int(chosen[j]) for j, a in enumerate(live)})
             self.forward_ms.append(1e3 * (time.perf_counter() - t0))
@@ -526,7 +623,9 @@ class MacroPolicy:
 
     def metrics(self) -> dict[str, Any]:
         """``mean_policy_ms``/``p95_policy_ms`` per decision (observation + choice),
-        ``n_decisions``, ``top_candidate_frac``, then the teammates' metrics."""
+        ``n_decisions``, ``top_candidate_frac``, with a model's chooser
+        ``top_candidate_prob_mean``/``_min`` (its probability of the top-ranked candidate over
+        the episode's robot decisions), then the teammates' metrics."""
         times = np.asarray(self.forward_ms)
         out: dict[str, Any] = {
             "mean_policy_ms": float(times.mean()) if len(times) else float("nan"),
@@ -535,6 +634,10 @@ class MacroPolicy:
             # robot decisions that took candidate 0 (with ranked candidates: the top-ranked goal)
             "top_candidate_frac": self._top_choices / self._choices if self._choices else None,
         }
+        top = getattr(self.choose, "top_probabilities", None)
+        if top:  # a model's chooser: how sure it was of the top-ranked candidate
+            out["top_candidate_prob_mean"] = float(np.mean(top))
+            out["top_candidate_prob_min"] = float(np.min(top))
         teammate_metrics = getattr(self.teammate, "metrics", None)
         if callable(teammate_metrics):
             out.update(teammate_metrics())

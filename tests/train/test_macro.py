@@ -343,6 +343,22 @@ def test_model_chooser_samples_from_the_policy_distribution(
     sampler.reset(seed=3)
     again = np.stack([sampler(batch) for _ in range(4000)])
     assert np.array_equal(draws, again)
+    # the episode's metrics say how sure the model was of the top-ranked candidate
+    plain = acp_env.parallel_env(small_scenario, overrides={"episode.max_time": 5.0})
+    acting = make_sb3_policy(plain, model=result.model_path)
+    metrics = run_episode(plain, acting, seed=1).metrics
+    assert isinstance(acting, MacroPolicy) and isinstance(acting.choose, ModelChooser)
+    top = np.asarray(acting.choose.top_probabilities)
+    assert len(top) == 2 * metrics["n_decisions"]  # two robots per decision, this episode only
+    assert metrics["top_candidate_prob_mean"] == pytest.approx(top.mean())
+    assert metrics["top_candidate_prob_min"] == pytest.approx(top.min())
+    assert (
+        "top_candidate_prob_mean" not in run_episode(plain, _greedy_policy(plain), seed=1).metrics
+    )
+
+
+def _greedy_policy(env: Any) -> MacroPolicy:
+    return MacroPolicy(env, _greedy_rule, period_s=1.0, cell=1.0, candidates=4)
 
 
 def test_macro_config_errors_name_the_field(small_scenario: ScenarioConfig, tmp_path: Path) -> None:
@@ -500,3 +516,170 @@ def test_action_space_ablation_only_unranks_the_candidates() -> None:
     assert grid.env.macro is not None and main.env.macro is not None
     assert grid.env.macro.candidates is None and main.env.macro.candidates == 8
     assert grid.env.overrides == main.env.overrides and grid.policy == main.policy
+
+
+# ---------------------------------------------------------------------- per-robot credit
+
+
+def test_credit_shares_are_each_robots_marginal_removal() -> None:
+    env = MacroActionEnv(_env(), period_s=0.6, cell=1.2, credit=1.0)
+    env.reset(seed=5)
+    base = env.unwrapped
+    positions = np.array([[1.0, 1.0], [1.05, 1.0], [4.0, 2.0], [5.5, 0.5]])
+    weights = np.full(len(positions), 0.25)
+    base.world.positions[:] = positions  # robots 0, 1 on the first particle, 2 on the third
+    base._readings[:] = False
+    s = env.shares(positions, weights)
+    q = np.array(
+        [
+            (base.sensor.detection_probability(p, positions) - base.sensor.fp)
+            / (1 - base.sensor.fp)
+            for p in positions
+        ]
+    ).clip(0, 1)
+    removed = np.sum(weights * (1 - np.prod(1 - q, axis=0)))
+    for i in range(4):
+        alone = np.sum(weights * q[i] * np.prod(np.delete(1 - q, i, axis=0), axis=0))
+        assert s[i] == pytest.approx(alone / removed)
+    assert s.sum() <= 1.0 + 1e-12 and s[2] > s[0] and s[0] == pytest.approx(s[1], rel=0.2)
+    base._readings[2] = True  # a detecting robot removes no mass: no share
+    assert env.shares(positions, weights)[2] == 0.0
+
+
+def test_credit_splits_only_the_mass_term_and_leaves_the_episode_unchanged() -> None:
+    scenario = {"reward.accessible_mass": 100.0, "reward.time": 0.5}
+    team = MacroActionEnv(_env(**scenario), period_s=0.6, cell=1.2)
+    mine = MacroActionEnv(_env(**scenario), period_s=0.6, cell=1.2, credit=1.0)
+    half = MacroActionEnv(_env(**scenario), period_s=0.6, cell=1.2, credit=0.5)
+    for env in (team, mine, half):
+        env.reset(seed=2)
+    differs = False
+    while team.agents:
+        acts = dict.fromkeys(team.agents, 0)
+        obs_t, r_t, *_ = team.step(acts)
+        obs_m, r_m, *_ = mine.step(acts)
+        _, r_h, *_ = half.step(acts)
+        for a in r_t:
+            assert r_h[a] == pytest.approx(0.5 * (r_t[a] + r_m[a]))
+        differs |= any(abs(r_m[a] - r_t[a]) > 1e-9 for a in r_t)
+        assert all(np.array_equal(obs_t[a]["goals"], obs_m[a]["goals"]) for a in obs_t)
+    assert differs and mine.agents == [] and half.agents == []
+    assert team.unwrapped.episode_metrics() == mine.unwrapped.episode_metrics()
+    with pytest.raises(ValueError, match="credit"):
+        MacroActionEnv(_env(), credit=1.5)
+
+
+# ---------------------------------------------------------------------- centralised critic
+
+
+def test_critic_state_key_describes_the_team() -> None:
+    env = MacroActionEnv(_env(), period_s=0.6, cell=1.2, critic_state=True)
+    obs, _ = env.reset(seed=4)
+    g, m = env.controller.grid.n_goals, env.controller.m
+    assert env.observation_space("robot_0")["team"].shape == (g + 5 * m,)
+    for i, agent in enumerate(env.agents):
+        team = obs[agent]["team"]
+        assert env.observation_space(agent).contains(obs[agent])
+        np.testing.assert_array_equal(team[g + 4 * m :], np.eye(m)[i])
+        np.testing.assert_array_equal(team[: g + 4 * m], obs["robot_0"]["team"][: g + 4 * m])
+    total, _ = env.controller._belief_masses()
+    np.testing.assert_allclose(obs["robot_0"]["team"][:g], total, atol=1e-6)
+    plain = MacroActionEnv(_env(), period_s=0.6, cell=1.2)
+    assert "team" not in plain.reset(seed=4)[0]["robot_0"]
+
+
+def test_central_critic_acts_on_the_robots_own_observation(
+    small_scenario: ScenarioConfig, tmp_path: Path
+) -> None:
+    import torch
+
+    from train.central import CentralCriticPolicy
+    from train.config import TrainConfigError
+    from train.trainer import _fresh, make_vec_env
+
+    raw = _tiny_macro(small_scenario, tmp_path)
+    central = {"env.macro.critic_state": True, "policy.critic": "central", "eval.every": 0}
+    cfg = load_train_config(raw, {**central, "policy.top_candidate_prior": 0.7})
+    venv = make_vec_env(cfg)
+    venv.seed(0)
+    model = _fresh(cfg, venv)
+    assert isinstance(model.policy, CentralCriticPolicy)
+    obs = venv.reset()
+    venv.close()
+    torch.manual_seed(0)
+    for p in model.policy.parameters():  # move off the initialisation: every weight matters
+        p.data.add_(0.3 * torch.randn_like(p))
+    other = {**obs, "team": np.random.default_rng(0).random(obs["team"].shape).astype(np.float32)}
+    with torch.no_grad():
+        t, _ = model.policy.obs_to_tensor(obs)
+        u, _ = model.policy.obs_to_tensor(other)
+        probs = model.policy.get_distribution(t).distribution.probs
+        values = model.policy.predict_values(t)
+        assert torch.equal(probs, model.policy.get_distribution(u).distribution.probs)
+        assert not torch.allclose(values, model.policy.predict_values(u))
+    result = train(load_train_config(raw, central), tmp_path / "run")
+    env = acp_env.parallel_env(small_scenario, overrides={"episode.max_time": 20.0})
+    policy = make_sb3_policy(env, model=result.model_path)
+    assert isinstance(policy, MacroPolicy) and policy.controller.critic_state
+    assert run_episode(env, policy, seed=7).metrics["n_decisions"] == 20
+    with pytest.raises(TrainConfigError, match="critic_state"):
+        load_train_config(raw, {"policy.critic": "central"})
+
+
+@pytest.mark.parametrize(
+    ("name", "term"),
+    [
+        ("macro_short", None),
+        ("macro_no_time", "reward.time"),
+        ("macro_no_contact", "reward.collision"),
+    ],
+)
+def test_reward_ablations_of_the_chosen_design_remove_one_term(name: str, term: str | None) -> None:
+    from acp_env.config import config_dir
+
+    main = load_train_config(config_dir() / "train" / "macro_two_rooms.yaml")
+    ablation = load_train_config(config_dir() / "train" / "ablations" / f"{name}.yaml")
+    changed = {
+        k for k in main.env.overrides if main.env.overrides[k] != ablation.env.overrides.get(k)
+    }
+    assert changed == ({term} if term else set())
+    if term:
+        assert ablation.env.overrides[term] == 0.0
+    assert ablation.env.macro == main.env.macro and ablation.policy == main.policy
+    assert ablation.seed == main.seed and ablation.env.copies == main.env.copies
+    assert ablation.eval.modes == ("mean", "sampled") and ablation.eval.first_seed == 1_000_000
+    a, m = ablation.hyperparameters, main.hyperparameters
+    assert a.model_dump(exclude={"learning_rate_end"}) == m.model_dump(
+        exclude={"learning_rate_end"}
+    )
+    fraction = ablation.total_steps / main.total_steps
+    expected_end = m.learning_rate + fraction * (m.learning_rate_end - m.learning_rate)
+    assert a.learning_rate_end == pytest.approx(expected_end, rel=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("name", "credit", "central", "gamma"),
+    [
+        ("learn_prior06", 0.0, False, 0.994),
+        ("learn_credit", 1.0, False, 0.994),
+        ("learn_credit_g097", 1.0, False, 0.97),
+        ("learn_central_credit", 1.0, True, 0.994),
+    ],
+)
+def test_learning_runs_change_only_their_levers(
+    name: str, credit: float, central: bool, gamma: float
+) -> None:
+    from acp_env.config import config_dir
+
+    main = load_train_config(config_dir() / "train" / "macro_two_rooms.yaml")
+    run = load_train_config(config_dir() / "train" / "ablations" / f"{name}.yaml")
+    assert run.env.overrides == main.env.overrides and run.seed == main.seed
+    assert run.env.macro is not None and main.env.macro is not None
+    assert run.env.macro.model_dump(exclude={"credit", "critic_state"}) == (
+        main.env.macro.model_dump(exclude={"credit", "critic_state"})
+    )
+    assert run.env.macro.credit == credit and run.env.macro.critic_state == central
+    assert run.policy.critic == ("central" if central else "shared")
+    assert run.policy.top_candidate_prior == 0.6 and run.hyperparameters.gamma == gamma
+    assert run.hyperparameters.learning_rate == 3e-4
+    assert run.eval.reference == "macro_greedy" and run.eval.modes == ("mean", "sampled")
