@@ -351,9 +351,7 @@ class ParticleFilter:
         if len(xy) != len(z):
             raise ValueError(f"update: {len(xy)} robot positions but {len(z)} readings")
         fp = self.floorplan
-        model = sensor.kernel_model()
-        if sensor.floorplan is not fp:  # no floor plan: the reader's model on the filter's plan
-            model = (*model[:5], fp.wall_thickness**2, *fp.kernel_geometry())
+        model = sensor.kernel_model(fp)  # the reader's model on the filter's floor plan
         normals = rng.standard_normal(self.positions.shape)
         robot, point, likelihood = kernels.pf_predict_pairs(
             self.positions,

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from acp_env.backend import env_kernels
 from acp_env.config import MapConfig, ScenarioError
 
-__all__ = ["Door", "FloorPlan", "Rect"]
+__all__ = ["Door", "FloorPlan", "Rect", "choice_cdf"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -508,9 +508,17 @@ class FloorPlan:
             idx = np.flatnonzero(sel)
             b = self._free_bounds[idx]
             areas = (b[:, 1] - b[:, 0]) * (b[:, 3] - b[:, 2])
-            cumulative = (areas / areas.sum()).cumsum()
-            cumulative /= cumulative[-1]
+            cumulative = choice_cdf(areas / areas.sum())
             for table in (idx, cumulative):
                 table.flags.writeable = False
             cached = self._area_cdfs[accessible_only] = (idx, cumulative)
         return cached
+
+
+def choice_cdf(probabilities: FloatArray) -> FloatArray:
+    """(M,) the cumulative sum of ``probabilities`` (M,) normalised to end at 1: the table
+    ``Generator.choice(M, p=probabilities)`` searches with its uniform draws
+    (``searchsorted(cdf, u, side="right")`` picks what ``choice`` picks)."""
+    cdf = np.cumsum(probabilities)
+    cdf /= cdf[-1]
+    return cdf

@@ -77,20 +77,21 @@ class RFIDSensor:
             return _NO_GEOMETRY
         return (self.floorplan.wall_thickness**2, *self.floorplan.kernel_geometry())
 
-    def kernel_model(self) -> tuple[Any, ...]:
+    def kernel_model(self, floorplan: FloorPlan | None = None) -> tuple[Any, ...]:
         """The reader's model as the compiled kernels take it after the range: ``(r50 [m],
         1/(√2 spread) [1/m], fp, 1 − fp − fn, occlusion, wall_thickness² [m²],
-        *FloorPlan.kernel_geometry())`` (built once)."""
+        *FloorPlan.kernel_geometry())``, on ``floorplan`` (default: the reader's own, a dummy
+        one-cell plan without one; built once)."""
+        if floorplan is not None and floorplan is not self.floorplan:
+            geometry = (floorplan.wall_thickness**2, *floorplan.kernel_geometry())
+            return (*self._reader_model(), *geometry)
         if self._model is None:
-            self._model = (
-                self.r50,
-                self._scale,
-                self.fp,
-                self._gain,
-                bool(self.occlusion),
-                *self._geometry(),
-            )
+            self._model = (*self._reader_model(), *self._geometry())
         return self._model
+
+    def _reader_model(self) -> tuple[float, float, float, float, bool]:
+        """The first five entries of :meth:`kernel_model`: the reader without the floor plan."""
+        return (self.r50, self._scale, self.fp, self._gain, bool(self.occlusion))
 
     def profile(self, distances: FloatArray) -> FloatArray:
         """p(d) of the ideal reader, (N,) in [0, 1]; 0 from ``max_range`` on."""

@@ -110,7 +110,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from acp_env.belief import entropy_upper_bound
-from acp_env.maps import FloorPlan
+from acp_env.maps import FloorPlan, choice_cdf
 from acp_env.sensors import RFIDSensor
 from baselines._kernels import rrt_kernels
 from baselines.entropy_tree import (
@@ -280,7 +280,7 @@ def sample_points(
 
     A biased sample is a particle picked with ``particle_probabilities`` (M,) (summing to 1)
     plus N(0, ``jitter``²) per axis; it may land in a wall: it only gives a direction to steer.
-    ``particle_cdf`` (M,), if given, is :func:`_choice_cdf` of the probabilities (computed once
+    ``particle_cdf`` (M,), if given, is :func:`choice_cdf` of the probabilities (computed once
     per plan by the caller).
 
     Two generator calls: ``rng.random(5 n)`` holds, in order, the bias coin of each sample, the
@@ -291,7 +291,7 @@ def sample_points(
     u, normals = _sample_draws(n, rng, len(particle_positions) > 0 and bias > 0)
     points = floorplan.free_points(u[n : 2 * n], u[2 * n : 4 * n].reshape(n, 2), True)
     if len(normals):
-        cdf = _choice_cdf(particle_probabilities) if particle_cdf is None else particle_cdf
+        cdf = choice_cdf(particle_probabilities) if particle_cdf is None else particle_cdf
         picks = cdf.searchsorted(u[4 * n :], side="right")
         offsets = normals * jitter
         biased = u[:n] < bias
@@ -308,14 +308,6 @@ def _sample_draws(n: int, rng: np.random.Generator, biased: bool) -> tuple[Float
     if not biased:
         return rng.random(4 * n), _NO_NORMALS
     return rng.random(5 * n), rng.standard_normal((n, 2))
-
-
-def _choice_cdf(probabilities: FloatArray) -> FloatArray:
-    """(M,) the cumulative sum of ``probabilities`` (M,) normalised to end at 1, as
-    ``Generator.choice(M, p=probabilities)`` searches it with its uniform draws."""
-    cdf = np.cumsum(probabilities)
-    cdf /= cdf[-1]
-    return cdf
 
 
 def nearest(nodes: FloatArray, point: FloatArray, expandable: BoolArray) -> int:
@@ -601,7 +593,7 @@ class _Particles(NamedTuple):
 
     positions: FloatArray  # (M, 2) [m]
     probabilities: FloatArray  # (M,) summing to 1 (empty without mass)
-    cdf: FloatArray  # (M,) _choice_cdf(probabilities): how the samples pick particles
+    cdf: FloatArray  # (M,) choice_cdf(probabilities): how the samples pick particles
     b0: float  # −(Shannon entropy of the probabilities) [nats]
     const: float  # eq. 2 term per node [nats], log(2πeσ²); 0 without mass
     mean_xy: FloatArray | None  # weighted mean [m]; None without mass
@@ -616,7 +608,7 @@ def _particles(pos: FloatArray, w: FloatArray, sigma: float) -> _Particles:
     pos_all = pos[positive]
     b0 = float(np.dot(p_all, np.log(p_all)))
     const = math.log(2.0 * math.pi * math.e * sigma**2)
-    return _Particles(pos_all, p_all, _choice_cdf(p_all), b0, const, p_all @ pos_all)
+    return _Particles(pos_all, p_all, choice_cdf(p_all), b0, const, p_all @ pos_all)
 
 
 class _Problem(NamedTuple):
