@@ -46,7 +46,9 @@ def test_two_concurrent_runs_on_one_folder_never_duplicate_a_row(tmp_path: Path)
     """The issue's repro: a second ``acp eval`` (even with --resume --retry-errors) on the
     folder a running one writes to is refused while it runs; every id stays unique."""
     exp = tmp_path / "exp.yaml"
-    exp.write_text(json.dumps(quick_experiment(24, max_time=40.0)))
+    # long enough to outlast the second run's start-up on the compiled env (24 x 40 s episodes
+    # ran in about a second after issue 9's speed-ups); the first run is interrupted below
+    exp.write_text(json.dumps(quick_experiment(24, max_time=600.0)))
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "acp_env.cli", "eval", str(exp), "--out", str(out)]
     first = subprocess.Popen(
