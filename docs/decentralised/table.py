@@ -2,12 +2,16 @@
 
     python docs/decentralised/table.py runs/decentralised_quick runs/failures_quick
     python docs/decentralised/table.py --pivot runs/decentralised runs/decentralised_hospital
+    python docs/decentralised/table.py --paired runs/decentralised runs/decentralised_hospital
 
 One row per scenario label x method x grid point: episodes, done (cleared, or found in find
 mode), completion time (mean over the episodes that completed), and the means of the network and
 overlap metrics (``extra_metrics``). ``--pivot``: per scenario of all the folders, one row per
 method x drop x latency and one column per ``comms.range``, each cell "done/n, mean completion
 time [s], mean share of the map claimed twice" (the share where the method allocates).
+``--paired``: per scenario and network, the per-seed differences of completion time between
+methods (``PAIRS``), over the seeds where both completed: mean ± sample std [s], the number of
+pairs and on how many the first method was faster.
 """
 
 from __future__ import annotations
@@ -117,9 +121,50 @@ def pivot(folders: list[Path]) -> str:
     return "\n".join(lines)
 
 
+PAIRS = [("pf_dwaa_own", "pf_nodwaa"), ("pf_dwaa_agreed", "pf_dwaa_own")]
+
+
+def paired(folders: list[Path]) -> str:
+    """Per scenario x network: ``first - second`` completion time per seed for each of
+    ``PAIRS`` (see the module doc)."""
+    times: dict[tuple[str, ...], dict[str, dict[str, float | None]]] = defaultdict(
+        lambda: defaultdict(dict)
+    )
+    for folder in folders:
+        for r in _rows(folder):
+            net = (
+                str(r["scenario"]),
+                *(str(r[f"comms.{k}"]) for k in ("range", "drop", "latency")),
+            )
+            times[net][str(r["method"])][str(r["seed"])] = _number(r["completion_time_s"])
+    head = ["scenario", "range", "drop", "latency [s]"]
+    head += [f"{a} − {b} [s] (pairs, {a} faster)" for a, b in PAIRS]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    order = {g: i for i, g in enumerate(RANGES)}
+    for net in sorted(times, key=lambda n: (n[0], order.get(n[1], len(RANGES)), n[2:])):
+        row = list(net)
+        for a, b in PAIRS:
+            first, second = times[net].get(a, {}), times[net].get(b, {})
+            diffs = [
+                ta - tb
+                for seed, ta in first.items()
+                if ta is not None and (tb := second.get(seed)) is not None
+            ]
+            if len(diffs) < 2:
+                row.append("—")
+                continue
+            faster = sum(d < 0 for d in diffs)
+            mean, std = statistics.fmean(diffs), statistics.stdev(diffs)
+            row.append(f"{mean:+.1f} ± {std:.1f} ({len(diffs)}, {faster})")
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--pivot"]:
         print(pivot([Path(a) for a in sys.argv[2:]]))
+    elif sys.argv[1:2] == ["--paired"]:
+        print(paired([Path(a) for a in sys.argv[2:]]))
     else:
         for arg in sys.argv[1:]:
             print(f"{arg}:\n\n{table(Path(arg))}\n")
