@@ -2,7 +2,8 @@
 
     python docs/decentralised/table.py runs/decentralised_quick runs/failures_quick
     python docs/decentralised/table.py --pivot runs/decentralised runs/decentralised_hospital
-    python docs/decentralised/table.py --paired runs/decentralised runs/decentralised_hospital
+    python docs/decentralised/table.py --paired [--censored] runs/decentralised \
+        runs/decentralised_hospital
 
 One row per scenario label x method x grid point: episodes, done (cleared, or found in find
 mode), completion time (mean over the episodes that completed), and the means of the network and
@@ -11,7 +12,9 @@ method x drop x latency and one column per ``comms.range``, each cell "done/n, m
 time [s], mean share of the map claimed twice" (the share where the method allocates).
 ``--paired``: per scenario and network, the per-seed differences of completion time between
 methods (``PAIRS``), over the seeds where both completed: mean ± sample std [s], the number of
-pairs and on how many the first method was faster.
+pairs and on how many the first method was faster, and per scenario all networks pooled with
+an exact sign test; ``--paired --censored``: an episode that did not complete counts as its
+simulated time (the episode limit), which makes the difference a bound in find mode.
 """
 
 from __future__ import annotations
@@ -124,9 +127,26 @@ def pivot(folders: list[Path]) -> str:
 PAIRS = [("pf_dwaa_own", "pf_nodwaa"), ("pf_dwaa_agreed", "pf_dwaa_own")]
 
 
-def paired(folders: list[Path]) -> str:
+def _sign_test(faster: int, slower: int) -> float:
+    """Two-sided exact sign test p-value of ``faster`` against ``slower`` (ties left out)."""
+    n = faster + slower
+    tail = sum(math.comb(n, i) for i in range(min(faster, slower) + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+def _difference(diffs: list[float]) -> str:
+    """ "mean ± std (pairs, faster)" of paired differences, "—" below two pairs."""
+    if len(diffs) < 2:
+        return "—"
+    mean, std = statistics.fmean(diffs), statistics.stdev(diffs)
+    return f"{mean:+.1f} ± {std:.1f} ({len(diffs)}, {sum(d < 0 for d in diffs)})"
+
+
+def paired(folders: list[Path], censored: bool = False) -> str:
     """Per scenario x network: ``first - second`` completion time per seed for each of
-    ``PAIRS`` (see the module doc)."""
+    ``PAIRS``, then per scenario all its networks pooled with a sign test (see the module
+    doc). ``censored``: an episode that did not complete counts as its simulated time (the
+    limit), so every pair counts and the difference is a bound, not an estimate."""
     times: dict[tuple[str, ...], dict[str, dict[str, float | None]]] = defaultdict(
         lambda: defaultdict(dict)
     )
@@ -136,26 +156,34 @@ def paired(folders: list[Path]) -> str:
                 str(r["scenario"]),
                 *(str(r[f"comms.{k}"]) for k in ("range", "drop", "latency")),
             )
-            times[net][str(r["method"])][str(r["seed"])] = _number(r["completion_time_s"])
+            t = _number(r["completion_time_s"])
+            if t is None and censored:
+                t = _number(r["sim_time_s"])
+            times[net][str(r["method"])][str(r["seed"])] = t
     head = ["scenario", "range", "drop", "latency [s]"]
     head += [f"{a} − {b} [s] (pairs, {a} faster)" for a, b in PAIRS]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     order = {g: i for i, g in enumerate(RANGES)}
+    pooled: dict[tuple[str, int], list[float]] = defaultdict(list)
     for net in sorted(times, key=lambda n: (n[0], order.get(n[1], len(RANGES)), n[2:])):
         row = list(net)
-        for a, b in PAIRS:
+        for k, (a, b) in enumerate(PAIRS):
             first, second = times[net].get(a, {}), times[net].get(b, {})
             diffs = [
                 ta - tb
                 for seed, ta in first.items()
                 if ta is not None and (tb := second.get(seed)) is not None
             ]
-            if len(diffs) < 2:
-                row.append("—")
-                continue
-            faster = sum(d < 0 for d in diffs)
-            mean, std = statistics.fmean(diffs), statistics.stdev(diffs)
-            row.append(f"{mean:+.1f} ± {std:.1f} ({len(diffs)}, {faster})")
+            pooled[(net[0], k)].extend(diffs)
+            row.append(_difference(diffs))
+        lines.append("| " + " | ".join(row) + " |")
+    for scenario in sorted({s for s, _ in pooled}):
+        row = [scenario, "all", "all", "all"]
+        for k in range(len(PAIRS)):
+            diffs = pooled[(scenario, k)]
+            faster, slower = sum(d < 0 for d in diffs), sum(d > 0 for d in diffs)
+            p = f", sign test p = {_sign_test(faster, slower):.2g}" if faster + slower else ""
+            row.append(_difference(diffs) + p)
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
@@ -164,7 +192,9 @@ if __name__ == "__main__":
     if sys.argv[1:2] == ["--pivot"]:
         print(pivot([Path(a) for a in sys.argv[2:]]))
     elif sys.argv[1:2] == ["--paired"]:
-        print(paired([Path(a) for a in sys.argv[2:]]))
+        args = sys.argv[2:]
+        censored = "--censored" in args
+        print(paired([Path(a) for a in args if a != "--censored"], censored))
     else:
         for arg in sys.argv[1:]:
             print(f"{arg}:\n\n{table(Path(arg))}\n")
