@@ -83,6 +83,9 @@ class MacroConfig(_Frozen):
     credit: float = Field(default=0.0, ge=0.0, le=1.0)
     # a 'team' observation key for a centralised critic (train.central; policy.critic: central)
     critic_state: bool = False
+    # a 'goals_extra' observation key: more per-candidate features (train.macro, "Extra
+    # candidate features"), e.g. for the candidate scorer (policy.extractor: scorer)
+    extra_features: bool = False
 
 
 class EnvConfig(_Frozen):
@@ -158,7 +161,9 @@ class EnvConfig(_Frozen):
 class PolicyConfig(_Frozen):
     """The network: SB3 ``MultiInputPolicy`` with a feature extractor and MLP heads."""
 
-    extractor: Literal["belief_cnn", "combined"] = "belief_cnn"  # combined: SB3's (flattens)
+    # combined: SB3's (flattens); scorer: train.scorer's permutation-equivariant candidate scorer
+    # (ranked macro candidates, PPO; net_arch: its per-candidate layers)
+    extractor: Literal["belief_cnn", "combined", "scorer"] = "belief_cnn"
     channels: tuple[int, int] = (6, 12)  # BeliefCNN conv channels
     pool: tuple[int, int] = (4, 8)  # BeliefCNN pooled grid (rows, cols)
     features_dim: int = Field(default=64, ge=1, le=4096)  # BeliefCNN belief branch width
@@ -328,15 +333,35 @@ class TrainConfig(_Frozen):
             self.algorithm != "ppo"
             or self.env.macro is None
             or not self.env.macro.critic_state
-            or self.policy.extractor != "combined"
+            or self.policy.extractor == "belief_cnn"
         ):
             raise ValueError(
                 "policy.critic: central needs PPO over macro actions with env.macro.critic_state: "
-                "true and policy.extractor: combined"
+                "true and policy.extractor: combined or scorer"
             )
+        if self.policy.extractor == "scorer":
+            self._check_scorer()
         if self.algorithm == "ppo" and self.hyperparameters.n_steps * self.n_slots < 2:
             raise ValueError("ppo.n_steps x slots must be > 1 (SB3 needs 2 samples per rollout)")
         return self
+
+    def _check_scorer(self) -> None:
+        macro = self.env.macro
+        if self.algorithm != "ppo" or macro is None or macro.candidates is None:
+            raise ValueError(
+                "policy.extractor: scorer needs PPO over ranked macro candidates "
+                "(env.macro.candidates: an integer)"
+            )
+        if self.policy.top_candidate_prior is not None:
+            raise ValueError(
+                "policy.top_candidate_prior: the scorer has no action bias to set (it scores "
+                "each candidate from its own features); leave it null"
+            )
+        if macro.critic_state != (self.policy.critic == "central"):
+            raise ValueError(
+                "policy.extractor: scorer reads the 'team' key in its critic only with "
+                "policy.critic: central and env.macro.critic_state: true (give both or neither)"
+            )
 
     @property
     def hyperparameters(self) -> Any:

@@ -44,6 +44,19 @@ accessible belief in the cell.
     8 1 if this cell is the robot's current goal
     9 the accessible belief mass in the cell, as a fraction of all of it
 
+**Extra candidate features** (``extra_features=True``): the observation gets a key
+``goals_extra = Box(0, 1, (K, E))`` (E = :data:`N_EXTRA_FEATURES`), row j again about candidate
+j, for a policy that scores candidates from their own rows (:mod:`train.scorer`)::
+
+    0 the ranking score of the cell / the best cell's (1 for the top-ranked; 0 if none scores)
+    1 the robot's allocated mass in the cell / all the accessible mass in it (its share there)
+    2 the robot's allocated mass in the cell / all its allocated mass
+    3 the robot's allocated mass in the cell and its 8 neighbours / all its allocated mass
+    4 straight distance from the cell to the nearest teammate's current goal / (5 cells), <= 1
+    5 straight distance from the cell to the nearest teammate / (5 cells), clipped to 1
+
+(1 in features 4 and 5 also where there is no teammate or no teammate goal.)
+
 **Critic input** (``critic_state=True``): the observation gets a third key, ``team``, the
 team's situation for a centralised (MAPPO-style) value function (:mod:`train.central`; the actor
 does not read it): the accessible belief mass in each of the G goal cells (absolute, so it says
@@ -97,6 +110,7 @@ from train.wrappers import MixedTeamEnv, SpacesWrapper
 
 __all__ = [
     "EVENT_KEYS",
+    "N_EXTRA_FEATURES",
     "N_FEATURES",
     "MacroActionEnv",
     "MacroController",
@@ -108,6 +122,7 @@ __all__ = [
 AgentID = str
 FloatArray = NDArray[np.float64]
 N_FEATURES = 10
+N_EXTRA_FEATURES = 6
 EVENT_KEYS = ("collisions_robot_robot", "collisions_robot_wall")
 
 
@@ -151,6 +166,9 @@ class MacroGrid:
         # the route-grid cell of each goal point (they are free cells: their own index)
         self._point_cells = np.array([self.routes.nearest_free(p) for p in self.points])
         self.longest_route = self._longest_route()
+        # (G, G) 1 where two goal cells are the same or adjacent (8-neighbourhood)
+        d = np.abs(self.rc[:, None, :] - self.rc[None, :, :]).max(axis=2)
+        self.neighbours: FloatArray = (d <= 1).astype(np.float64)
 
     @property
     def n_goals(self) -> int:
@@ -189,7 +207,8 @@ class MacroController:
     of the env's ``dt``). ``cell`` [m]: goal cell size. ``candidates``: K (None: every goal
     cell, fixed order). ``allocation``: score and feature 1 use the robot's DWAA share.
     ``distance_scale`` [m]: the route length that halves a cell's score. ``stuck_time_s``: a
-    robot that makes no progress this long is re-routed to its goal.
+    robot that makes no progress this long is re-routed to its goal. ``critic_state``: add the
+    critic-only ``team`` key; ``extra_features``: add the ``goals_extra`` key (module docstring).
     """
 
     def __init__(
@@ -203,6 +222,7 @@ class MacroController:
         tolerance: float = 0.35,
         stuck_time_s: float = 1.0,
         critic_state: bool = False,
+        extra_features: bool = False,
     ) -> None:
         self.env = env.unwrapped
         dt = self.env.dt
@@ -242,6 +262,10 @@ class MacroController:
             "goals": spaces.Box(0.0, 1.0, (self.n_candidates, N_FEATURES), np.float32),
             "state": self.env.observation_space(self.agents[0])["state"],
         }
+        self.extra_features = extra_features
+        if extra_features:
+            shape = (self.n_candidates, N_EXTRA_FEATURES)
+            obs_spaces["goals_extra"] = spaces.Box(0.0, 1.0, shape, np.float32)
         if critic_state:
             obs_spaces["team"] = spaces.Box(0.0, 1.0, (g + 5 * self.m,), np.float32)
         self.observation_space = spaces.Dict(obs_spaces)
@@ -328,9 +352,37 @@ class MacroController:
                 "goals": feats[self.candidates[i]].astype(np.float32),
                 "state": np.asarray(state[i], dtype=np.float32),
             }
+            if self.extra_features:
+                extra = self._extra(i, total, own[i], lengths[i], positions)
+                obs[agent]["goals_extra"] = extra[self.candidates[i]].astype(np.float32)
             if self.critic_state:
                 obs[agent]["team"] = self._team(total, positions, i)
         return {a: obs[a] for a in wanted}
+
+    def _extra(
+        self, i: int, total: FloatArray, own: FloatArray, lengths: FloatArray, positions: FloatArray
+    ) -> FloatArray:
+        """(G, E) the extra features of robot ``i`` for every goal cell (module docstring)."""
+        g = self.grid.n_goals
+        out = np.ones((g, N_EXTRA_FEATURES))
+        score = self._score(own, lengths)
+        top = score.max()
+        out[:, 0] = score / top if top > 0 else 0.0
+        out[:, 1] = np.divide(own, total, out=np.zeros(g), where=total > 0)
+        mine = own.sum()
+        out[:, 2] = own / mine if mine > 0 else 0.0
+        out[:, 3] = np.minimum(self.grid.neighbours @ own / mine, 1.0) if mine > 0 else 0.0
+        scale = 5.0 * self.grid.cell
+        points = self.grid.points
+        others = [j for j in range(self.m) if j != i]
+        goals = [self.goal_cells[j] for j in others if self.goal_cells[j] >= 0]
+        if goals:
+            d = np.linalg.norm(points[:, None] - points[goals][None], axis=2).min(axis=1)
+            out[:, 4] = np.minimum(d / scale, 1.0)
+        if others:
+            d = np.linalg.norm(points[:, None] - positions[others][None], axis=2).min(axis=1)
+            out[:, 5] = np.minimum(d / scale, 1.0)
+        return np.clip(out, 0.0, 1.0)
 
     def _team(self, total: FloatArray, positions: FloatArray, i: int) -> NDArray[np.float32]:
         """The ``team`` key of robot ``i``'s observation (module docstring, "Critic input")."""
@@ -344,11 +396,18 @@ class MacroController:
         parts = [np.clip(total, 0.0, 1.0), where.ravel(), goals.ravel(), me]
         return np.concatenate(parts).astype(np.float32)
 
+    def _score(self, mass: FloatArray, lengths: FloatArray) -> FloatArray:
+        """(G,) the ranking score ``mass / (1 + length / distance_scale)`` (0: unreachable)."""
+        finite = np.where(np.isfinite(lengths), lengths, 1e9)
+        score: FloatArray = np.where(
+            np.isfinite(lengths), mass / (1.0 + finite / self.distance_scale), 0.0
+        )
+        return score
+
     def _rank(self, mass: FloatArray, lengths: FloatArray) -> NDArray[np.int64]:
         """Goal cells by decreasing ``mass / (1 + length / distance_scale)``, then nearest."""
         finite = np.where(np.isfinite(lengths), lengths, 1e9)
-        score = np.where(np.isfinite(lengths), mass / (1.0 + finite / self.distance_scale), 0.0)
-        return np.lexsort((np.arange(len(mass)), finite, -score))
+        return np.lexsort((np.arange(len(mass)), finite, -self._score(mass, lengths)))
 
     # ------------------------------------------------------------------ acting
 

@@ -19,7 +19,15 @@ from train.macro import MacroPolicy
 
 __all__ = ["ModelChooser", "make_macro_sb3_policy"]
 
-MACRO_KEYS = ("period_s", "cell", "candidates", "allocation", "distance_scale", "critic_state")
+MACRO_KEYS = (
+    "period_s",
+    "cell",
+    "candidates",
+    "allocation",
+    "distance_scale",
+    "critic_state",
+    "extra_features",
+)
 
 
 class ModelChooser:
@@ -104,6 +112,13 @@ def make_macro_sb3_policy(
         seed=seed,
         **settings,
     )
+    expected_keys = sorted(model.observation_space.spaces)
+    got_keys = sorted(policy.controller.observation_space.spaces)
+    if expected_keys != got_keys:
+        raise ValueError(
+            f"the model reads the observation keys {expected_keys}, the macro settings "
+            f"{settings} give {got_keys}"
+        )
     expected = tuple(model.observation_space["goals"].shape or ())
     got = tuple(policy.controller.observation_space["goals"].shape or ())
     if expected != got:

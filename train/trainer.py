@@ -144,8 +144,10 @@ def policy_kwargs(config: TrainConfig) -> dict[str, Any]:
             "features_dim": p.features_dim,
             "state_features": p.state_features,
         }
-    if config.algorithm == "ppo":
+    if config.algorithm == "ppo" and p.extractor != "scorer":
         kwargs["log_std_init"] = p.log_std_init
+    if p.extractor == "scorer":
+        kwargs["central"] = p.critic == "central"
     return kwargs
 
 
@@ -161,7 +163,11 @@ def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
             hyperparameters["learning_rate"], end, 1.0
         )
     policy: Any = "MultiInputPolicy"
-    if config.policy.critic == "central":
+    if config.policy.extractor == "scorer":
+        from train.scorer import CandidateScorerPolicy
+
+        policy = CandidateScorerPolicy
+    elif config.policy.critic == "central":
         from train.central import CentralCriticPolicy
 
         policy = CentralCriticPolicy
