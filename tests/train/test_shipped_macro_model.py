@@ -21,13 +21,18 @@ REPO = Path(__file__).resolve().parents[2]
 SHIPPED = REPO / "models" / "macro_two_rooms"
 COARSE = REPO / "models" / "macro_two_rooms_coarse"
 MIXED = REPO / "models" / "macro_mixed_two_rooms"
-# seed 2,000,000 of learned_vs_dwaa, method learned (runs/learned_vs_dwaa/episodes.csv)
+SCORER = REPO / "models" / "macro_scorer_two_rooms"
+# seed 2,000,000 of learned_vs_dwaa, method learned_rule_prior (runs/learned_vs_dwaa/episodes.csv)
 EXPECTED_COMPLETION_S = 135.0
 EXPECTED_CONTACTS = 3
+# the same seed, method learned: the candidate scorer (models/macro_scorer_two_rooms)
+SCORER_COMPLETION_S = 136.4
+SCORER_CONTACTS = 3
 
 
 @pytest.mark.parametrize(
-    ("folder", "period_s", "cell"), [(SHIPPED, 0.6, 1.2), (COARSE, 2.0, 2.0), (MIXED, 0.6, 1.2)]
+    ("folder", "period_s", "cell"),
+    [(SHIPPED, 0.6, 1.2), (COARSE, 2.0, 2.0), (MIXED, 0.6, 1.2), (SCORER, 0.6, 1.2)],
 )
 def test_the_shipped_macro_models_are_small_and_described(
     folder: Path, period_s: float, cell: float
@@ -66,6 +71,20 @@ def test_the_shipped_team_reproduces_its_evaluated_episode() -> None:
     assert metrics["collisions_robot_robot"] == EXPECTED_CONTACTS
 
 
+def test_the_shipped_scorer_reproduces_its_evaluated_episode_off_the_rule() -> None:
+    """Seed 2,000,000 of learned_vs_dwaa and learned_scorer (README, "A candidate scorer")."""
+    from train.scorer import CandidateScorerPolicy
+
+    env = acp_env.parallel_env("two_rooms")
+    policy = make_policy("sb3", env, model=str(SCORER))
+    assert isinstance(policy, MacroPolicy) and policy.controller.extra_features
+    assert isinstance(policy.choose.model.policy, CandidateScorerPolicy)
+    metrics = run_episode(env, policy, seed=2_000_000).metrics
+    assert metrics["completion_time_s"] == pytest.approx(SCORER_COMPLETION_S, abs=1e-6)
+    assert metrics["collisions_robot_robot"] == SCORER_CONTACTS
+    assert metrics["top_candidate_frac"] < 0.9  # its mean action is not the rule
+
+
 def test_learned_vs_dwaa_evaluates_the_shipped_model_beside_pf_dwaa() -> None:
     config = load_experiment("learned_vs_dwaa").config
     labels = {m.key for m in config.methods}
@@ -73,15 +92,16 @@ def test_learned_vs_dwaa_evaluates_the_shipped_model_beside_pf_dwaa() -> None:
     models = {
         m.key: (REPO / str(m.options["model"])).resolve() for m in config.methods if m.name == "sb3"
     }
-    assert models == {"learned": SHIPPED, "learned_sampled": SHIPPED}
+    assert models == {"learned": SCORER, "learned_sampled": SCORER, "learned_rule_prior": SHIPPED}
     reachable = next(m for m in config.methods if m.key == "pf_dwaa_reachable")
     assert reachable.options.get("reachable_only") is True
     defaults = next(m for m in config.methods if m.key == "pf_dwaa")
     assert "profile" not in defaults.options and "profile" not in reachable.options  # defaults
     greedy = next(m for m in config.methods if m.key == "macro_greedy")
-    shipped = json.loads((SHIPPED / "policy.json").read_text())["macro"]
-    for key in ("period_s", "cell", "distance_scale"):
-        assert greedy.options[key] == shipped[key]  # the untrained rule on the same actions
+    for folder in (SHIPPED, SCORER):
+        shipped = json.loads((folder / "policy.json").read_text())["macro"]
+        for key in ("period_s", "cell", "distance_scale"):
+            assert greedy.options[key] == shipped[key]  # the untrained rule on the same actions
     assert len(config.seeds) >= 20 and min(config.seeds) >= 2_000_000  # held out
 
 
@@ -104,3 +124,13 @@ def test_learned_mixed_team_evaluates_one_learner_beside_pf_dwaa() -> None:
     assert tuned["controlled"] == ["robot_0"]
     assert tuned["teammate_options"] == {"reachable_only": True}
     assert methods["learned"].options == {"model": "models/macro_two_rooms"}
+
+
+def test_learned_scorer_compares_the_scorer_with_its_rule_on_the_held_out_seeds() -> None:
+    config = load_experiment("learned_scorer").config
+    assert config.seeds == load_experiment("learned_vs_dwaa").config.seeds
+    methods = {m.key: m for m in config.methods}
+    assert set(methods) == {"scorer", "scorer_sampled", "macro_greedy", "rule_prior"}
+    assert (REPO / str(methods["scorer"].options["model"])).resolve() == SCORER
+    assert methods["scorer_sampled"].options["deterministic"] is False
+    assert (REPO / str(methods["rule_prior"].options["model"])).resolve() == SHIPPED
