@@ -8,7 +8,12 @@
 # and a pooled summary of all rows; the scores are the categorical logits. No
 # top_candidate_prior: the policy starts near uniform over the 8 candidates. A centralised
 # critic (the 'team' key) and per-robot credit for the mass term. README.md, "A candidate
-# scorer from a uniform start".
+# scorer from a uniform start". The shipped models/macro_scorer_two_rooms is this run (401,408
+# decisions, 26.9 min) continued to 753,664 decisions (28.2 min more), which restarts the
+# learning rate's linear decay from ~2.6e-4:
+#   acp train configs/train/macro_scorer_two_rooms.yaml --out runs/macro_scorer_two_rooms
+#   cp -r runs/macro_scorer_two_rooms runs/macro_scorer_two_rooms_continued
+#   acp train configs/train/macro_scorer_two_rooms.yaml --out runs/macro_scorer_two_rooms_continued --resume --set total_steps=750000
 name: macro_scorer_two_rooms
 description: "PPO with a candidate-scoring actor over macro (goal-cell) actions from a uniform start, 1.2 m cells every 0.6 s, 4 robots sharing one policy, two_rooms, < 1 h on 2 vCPUs"
 algorithm: ppo

@@ -26,8 +26,8 @@ SCORER = REPO / "models" / "macro_scorer_two_rooms"
 EXPECTED_COMPLETION_S = 135.0
 EXPECTED_CONTACTS = 3
 # the same seed, method learned: the candidate scorer (models/macro_scorer_two_rooms)
-SCORER_COMPLETION_S = 136.4
-SCORER_CONTACTS = 3
+SCORER_COMPLETION_S = 136.8
+SCORER_CONTACTS = 4
 
 
 @pytest.mark.parametrize(
