@@ -101,7 +101,9 @@ def _stabilise(order: np.ndarray, key: np.ndarray) -> None:
         while b < n and key[order[b]] == key[order[a]]:
             b += 1
         if b - a > 1:
-            order[a:b] = order[a:b][_stable_argsort(order[a:b].astype(np.float64))]
+            run = order[a:b][_stable_argsort(order[a:b].astype(np.float64))]
+            for r in range(b - a):  # element copies: a slice assignment's error path formats
+                order[a + r] = run[r]  # its shapes, which costs seconds of compile time
         a = b
 
 
@@ -207,7 +209,9 @@ def consistent_owners(
             across = np.empty(b - a)
             for r in range(b - a):
                 across[r] = keys[1, run[r]]
-            order[a:b] = run[_stable_argsort(across)]
+            run = run[_stable_argsort(across)]
+            for r in range(b - a):
+                order[a + r] = run[r]
         a = b
     after = np.empty(n)
     acc = 0.0

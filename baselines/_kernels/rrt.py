@@ -672,7 +672,8 @@ def _recompute(
             s, b = _child_stats(
                 p, slots, w, buf_cols, buf_f, log_w0, rows, fstate, tmp, fparams[F_RATIO_FLOOR]
             )
-            rows[k, :] = rows[p, :]
+            for c in range(rows.shape[1]):  # element copies: no slice assignment (its error path
+                rows[k, c] = rows[p, c]  # formats shapes, seconds of compile time)
             for j in range(w):
                 rows[k, buf_cols[slots[j]]] += buf_f[V, slots[j]]
             istate[DEPTH, k] = istate[DEPTH, p] + 1
@@ -899,7 +900,8 @@ def _add(
     fstate[PULL, k] = pull
     fstate[S, k], fstate[B, k] = s, b
     fstate[KEY, k] = key
-    rows[k, :] = rows[parent, :]
+    for c in range(rows.shape[1]):
+        rows[k, c] = rows[parent, c]
     at = counts[USED]
     for j in range(m):
         rows[k, r_cols[j]] += r_f[V, j]
