@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -529,7 +529,12 @@ def divide_1to1_transcribed(
     slack: float,
 ) -> npt.NDArray[np.bool_]:
     """The authors' divide_1to1 transcribed line by line (lists, index(max()), pop), to check
-    the heap version: the mask of the left (izq) side."""
+    the heap version: the mask of the left (izq) side.
+
+    (*) ``and left`` / ``and right``: the authors' loop has no such test, and raises
+    ``ValueError`` (``max()`` of an empty list) when rounding leaves the emptied side's weight
+    above its desired weight plus the slack (e.g. w^k ~ 1e-227 and a residue of the subtracted
+    weights); :func:`divide_authors` stops evicting there (its ``if q is None: break``)."""
     left: list[int] = []
     right: list[int] = []
     ml_dl: list[float] = []
@@ -548,7 +553,7 @@ def divide_1to1_transcribed(
                 wl += w
                 left.append(j)
                 ml_dl.append(dl)
-                while wl - lw > slack:
+                while wl - lw > slack and left:  # (*)
                     ind = ml_dl.index(max(ml_dl))
                     q = left.pop(ind)
                     ml_dl.pop(ind)
@@ -569,7 +574,7 @@ def divide_1to1_transcribed(
                 wr += w
                 right.append(j)
                 mr_dr.append(dr)
-                while wr - rw > slack:
+                while wr - rw > slack and right:  # (*)
                     ind = mr_dr.index(max(mr_dr))
                     q = right.pop(ind)
                     mr_dr.pop(ind)
@@ -619,6 +624,12 @@ def test_authors_divide_gives_a_near_tie_to_p1() -> None:
 
 @settings(max_examples=150, deadline=None)
 @given(particle_sets(max_n=150), axes(), st.floats(0.0, 1.0), st.floats(0.0, 0.3))
+@example(  # an emptied side whose weight stays above the slack by rounding (see (*) above)
+    particles=(np.array([[1.0, 0.0], [0.0, 0.0]]), np.array([9.40184827e-07, 4.58087829e-07])),
+    axis=(np.array([0.0, 0.0]), np.array([0.0, 1.0])),
+    share=3.829430882993401e-221,
+    slack=0.0,
+)
 def test_authors_divide_matches_the_transcribed_code(
     particles: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
     axis: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
