@@ -48,9 +48,12 @@ lint: install-dev
 	$(VENV)/bin/ruff format --check acp_env acp_eval acp_bench baselines train tests
 	$(VENV)/bin/mypy
 
-# ACP_REQUIRE_INTEGRATIONS=1: a library of the integrations extra that is missing fails its tests
+# ACP_REQUIRE_INTEGRATIONS=1: a library of the integrations extra that is missing fails its tests.
+# The tests run in $(TEST_WORKERS) processes (pytest-xdist), each test file in one of them (tests of
+# a file share module fixtures); the first compiles every numba kernel in parallel (tests/conftest.py).
+TEST_WORKERS ?= 2
 pytest: install-dev
-	ACP_REQUIRE_INTEGRATIONS=1 ACP_TEST_HARD_EXIT=1 PYTHONFAULTHANDLER=1 $(PY) -m pytest -q
+	ACP_REQUIRE_INTEGRATIONS=1 ACP_TEST_HARD_EXIT=1 PYTHONFAULTHANDLER=1 $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # The oldest versions pyproject.toml allows ("numpy>=1.26.4" -> numpy==1.26.4), in their own venv,
 # without constraints.txt: the env and baseline tests must pass there too. The Python files only

@@ -47,8 +47,16 @@ def cmd_warmup(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 1
-    result = warmup()
+    if args.workers is not None and args.workers < 1:
+        print(f"acp warmup: --workers must be >= 1, got {args.workers}", file=sys.stderr)
+        return 2
+    result = warmup(workers=args.workers)
     print(f"compiled kernels cached in: {result['cache_dir']}")
+    if result["workers"]:
+        print(f"compiled in {result['workers']} parallel processes:")
+        for name, seconds in result["compiled"].items():
+            print(f"  {name:<16} {seconds:7.2f} s")
+        print("then loaded here:")
     for name, seconds in result["parts"].items():
         print(f"  {name:<16} {seconds:7.2f} s")
     print(f"warm-up: {result['seconds']:.2f} s")
@@ -56,7 +64,8 @@ def cmd_warmup(args: argparse.Namespace) -> int:
         times = jit_times(cold=True)
         print(
             f"fresh processes, empty cache: import {times['cold']['import_s']:.2f} s + compile "
-            f"{times['cold']['warmup_s']:.2f} s; then from the cache: import "
+            f"{times['cold']['warmup_s']:.2f} s ({times['cold']['workers']} compiling processes);"
+            " then from the cache: import "
             f"{times['warm']['import_s']:.2f} s + load {times['warm']['warmup_s']:.2f} s"
         )
     return 0
@@ -90,5 +99,13 @@ def register(sub: Any) -> None:
         "--cold",
         action="store_true",
         help="also time a cold start (fresh process, empty cache) and a warm one (from the cache)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="processes that compile at once when the cache is cold (default: one per CPU, at "
+        "most one per kernel family; 1: compile in this process)",
     )
     p.set_defaults(func=cmd_warmup)

@@ -25,7 +25,8 @@ env_memory_bytes              B       one env instance, constructed and reset in
                                       (``method`` = tracemalloc_peak | tracemalloc_retained)
 jit_seconds                   s       numba start-up in a fresh process: ``part`` = import (``import
                                       acp_env``) | warmup (every kernel); ``cache`` = cold (empty
-                                      cache: compile) | warm (load from the cache)
+                                      cache: compile) | warm (load from the cache); ``workers``
+                                      (warmup): processes that compiled at once (0: none, loaded)
 ============================  ======  ============================================================
 
 The ``env`` and ``particle_filter`` suites run once per compute backend (numpy, numba): see
@@ -506,7 +507,9 @@ import acp_env
 from acp_env import backend
 backend.numba_available()
 imported = time.perf_counter() - t0
-print(json.dumps({"import_s": imported, "warmup_s": backend.warmup()["seconds"]}))
+result = backend.warmup()
+print(json.dumps({"import_s": imported, "warmup_s": result["seconds"],
+                  "workers": result["workers"]}))
 """
 
 
@@ -532,7 +535,8 @@ def _run_jit_child(cache_dir: str | None) -> dict[str, float]:
 
 def jit_times(cold: bool) -> dict[str, dict[str, float]]:
     """Start-up of the numba backend in fresh processes: ``{"cold": ..., "warm": ...}``, each
-    ``{"import_s", "warmup_s"}``. ``cold`` uses an empty cache dir (everything compiles), then
+    ``{"import_s", "warmup_s", "workers"}`` (the warm-up's compiling processes, see
+    :func:`acp_env.backend.warmup`). ``cold`` uses an empty cache dir (everything compiles), then
     the same dir again (everything loads); without ``cold`` only a start from this process's
     cache (call :func:`acp_env.backend.warmup` first to fill it)."""
     if not cold:
@@ -548,8 +552,10 @@ def bench_jit(quick: bool) -> list[Record]:
         return []
     out = []
     for cache, times in jit_times(cold=not quick).items():
-        for part in ("import", "warmup"):
-            out.append(record("jit_seconds", times[f"{part}_s"], "s", part=part, cache=cache))
+        out.append(record("jit_seconds", times["import_s"], "s", part="import", cache=cache))
+        warm_up = times["warmup_s"]
+        workers = int(times["workers"])
+        out.append(record("jit_seconds", warm_up, "s", part="warmup", cache=cache, workers=workers))
     return out
 
 

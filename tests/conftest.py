@@ -81,6 +81,32 @@ def small_scenario() -> ScenarioConfig:
     return ScenarioConfig.model_validate(SMALL_SCENARIO)
 
 
+# ------------------------------------------------------------------ parallel runs (pytest-xdist)
+def pytest_configure(config: pytest.Config) -> None:
+    """With ``-n N`` (the Makefile's ``pytest`` target), the controlling process first runs
+    ``acp warmup`` in a subprocess: on a cold cache it compiles every kernel family in parallel
+    into the shared cache above, instead of each test worker compiling the same kernels at the
+    same time; on a warm one it only loads them (a few seconds). Nothing is imported here."""
+    workers = getattr(config.option, "numprocesses", None)
+    if hasattr(config, "workerinput") or not workers:
+        return
+    if os.environ.get("ACP_BACKEND", "numba").strip().lower() == "numpy":
+        return
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "acp_env.cli", "warmup"],
+        cwd=Path(__file__).resolve().parent.parent,
+        capture_output=True,
+        text=True,
+        timeout=900,
+        check=False,
+    )
+    if proc.returncode != 0:  # the tests that need the kernels then fail (or compile) by themselves
+        print(f"acp warmup before the tests failed: {proc.stderr.strip()[-1000:]}", file=sys.stderr)
+
+
 # ------------------------------------------------------------------ process exit after the run
 # One CI run (860 passed) ended in "Segmentation fault" (exit 139) *after* pytest's summary:
 # a crash in interpreter teardown, where torch, numba/llvmlite, Ray, pygame and pymunk, all

@@ -73,6 +73,9 @@ PARTS: dict[str, Callable[[], None]] = {
     "env_step": _env_steps,
     "particle_filter": _pf_methods,
 }
+# each part's compile time from an empty cache, relative (CPU seconds on the 2-core VM of
+# BENCHMARKS.md, 2026-12-23): :func:`acp_env.backend.warmup` starts the costliest tasks first
+COSTS: dict[str, float] = {"self_test": 0.0, "env_step": 10.0, "particle_filter": 1.0}
 
 
 def run_all() -> dict[str, float]:

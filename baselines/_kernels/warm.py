@@ -27,13 +27,18 @@ def _allocation() -> None:
 
 
 def _rrt() -> None:
-    """One plan per planner profile on two_rooms (occlusion on), from a robot's start."""
+    """One plan per planner profile on two_rooms (occlusion on), from a robot's start. The env
+    is built on the numpy backend: a worker of a parallel warm-up compiles the planner's kernels
+    only (the env's warm-up compiles the env's; a numba env passes the planner the same array
+    types, ``tests/baselines/test_rrt_kernels.py``)."""
     import acp_env
+    from acp_env.backend import use_backend
     from baselines.policies import PLANNER_PROFILES
     from baselines.rrt_star import plan
 
-    env = acp_env.parallel_env("two_rooms", overrides={"filter.n_particles": 300})
-    env.reset(seed=0)
+    with use_backend("numpy"):
+        env = acp_env.parallel_env("two_rooms", overrides={"filter.n_particles": 300})
+        env.reset(seed=0)
     base = env.unwrapped
     for profile in PLANNER_PROFILES.values():
         config = dataclasses.replace(profile.tree, horizon=5, n_iterations=80)
@@ -51,6 +56,10 @@ def _rrt() -> None:
 
 
 PARTS: dict[str, Callable[[], None]] = {"allocation": _allocation, "rrt_planner": _rrt}
+# each part's compile time from an empty cache, relative (CPU seconds on the 2-core VM of
+# BENCHMARKS.md, 2026-12-23): acp_env.backend.warmup compiles the parts in parallel processes,
+# the costliest first
+COSTS: dict[str, float] = {"allocation": 6.0, "rrt_planner": 20.0}
 
 
 def run() -> dict[str, float]:

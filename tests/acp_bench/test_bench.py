@@ -32,10 +32,19 @@ EXPECTED_NAMES = {
 }
 
 
+# every registered suite but the evaluation runner's and training's, which take most of a quick
+# run's time (worker pools, Ray, PPO) and are tested in their packages: record arithmetic with
+# fake timings and one real timed run (tests/acp_eval/test_eval_bench.py,
+# tests/train/test_train_bench.py)
+OWN_TESTS = ("evaluation", "train")
+
+
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[dict], Path]:
     out = tmp_path_factory.mktemp("bench") / "b.json"
-    return run_bench(quick=True, out=out), out
+    suites = [name for name in discover_suites() if name not in OWN_TESTS]
+    assert {"env", "particle_filter", "memory", "jit", "baselines"} <= set(suites)
+    return run_bench(quick=True, out=out, suites=suites), out
 
 
 @pytest.fixture(scope="module")
@@ -58,13 +67,7 @@ def test_quick_run_writes_the_records_it_returns(quick_run: tuple[list[dict], Pa
             assert rec["value"] > 0, rec
     names = {rec["name"] for rec in data}
     assert names >= EXPECTED_NAMES
-    builtin_errors = [
-        r
-        for r in data
-        if r["name"] == "suite_error"
-        and r["params"]["suite"] in ("env", "particle_filter", "memory", "mpe2_simple_spread")
-    ]
-    assert builtin_errors == []
+    assert [r for r in data if r["name"] == "suite_error"] == []
 
 
 def test_quick_run_has_every_expected_params(quick_run: tuple[list[dict], Path]) -> None:
@@ -233,7 +236,7 @@ def test_cli_bench_quick(tmp_path: Path) -> None:
             "bench",
             "--quick",
             "--backends=numpy",
-            # the suites of EXPECTED_NAMES; every suite runs in the quick_run fixture already
+            # the suites of EXPECTED_NAMES; the others run in the quick_run fixture already
             "--suites=env,memory,particle_filter",
             f"--out={out}",
         ],

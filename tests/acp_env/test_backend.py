@@ -187,3 +187,103 @@ def test_env_results_do_not_depend_on_the_backend_chosen_at_creation() -> None:
         runs.append((env.belief.positions.copy(), obs["robot_0"]["belief"].copy()))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
+
+
+@needs_numba
+def test_warm_up_tasks_are_the_env_and_every_registered_part() -> None:
+    """The parallel warm-up's tasks: the env's whole warm-up, then each part of a registered
+    warm-up module with ``PARTS``, each with its module's cost hint."""
+    from acp_env._kernels import warm
+    from baselines._kernels import warm as planner_warm
+
+    tasks = backend._warm_tasks()
+    assert tasks[0] == (sum(warm.COSTS.values()), (backend.ENV_TASK, None))
+    by_task = {task: cost for cost, task in tasks}
+    for part in planner_warm.PARTS:
+        assert by_task[("baselines", part)] == planner_warm.COSTS[part]
+    assert len(tasks) == 1 + len(planner_warm.PARTS)
+
+
+@needs_numba
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True])
+def test_warm_up_rejects_a_bad_number_of_workers(workers: Any) -> None:
+    with pytest.raises(ValueError, match="workers must be a positive integer"):
+        backend.warmup(workers=workers)
+
+
+@needs_numba
+def test_a_failing_warm_up_worker_names_its_task() -> None:
+    with pytest.raises(RuntimeError, match=r"'baselines: no_such_part' failed in its worker"):
+        backend._run_worker(("baselines", "no_such_part"))
+
+
+@needs_numba
+def test_parallel_warm_up_compiles_in_workers_then_loads_here() -> None:
+    """``workers=2``: every task runs in a fresh interpreter (which sees this process's
+    sys.path), then this process runs every part itself; the reported parts are the same."""
+    code = (
+        "import json, acp_env.backend as b\n"
+        "r = b.warmup(workers=2)\n"
+        "print(json.dumps({k: r[k] for k in ('workers', 'compiled', 'parts')}))\n"
+    )
+    proc = _python(code, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    import json
+
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["workers"] == 2
+    parts = {"self_test", "env_step", "particle_filter", "allocation", "rrt_planner"}
+    assert set(result["compiled"]) == parts
+    assert set(result["parts"]) == parts
+
+
+@needs_numba
+def test_a_cold_cache_is_detected_from_the_self_test(tmp_path: Path) -> None:
+    """The default number of workers is 1 unless this process compiled the self-test kernel
+    (a cold cache); a second process on the same cache loads it (warm)."""
+    code = "import acp_env.backend as b\nassert b.numba_available()\nprint(b._cache_was_cold())\n"
+    first = _python(code, NUMBA_CACHE_DIR=str(tmp_path))
+    second = _python(code, NUMBA_CACHE_DIR=str(tmp_path))
+    assert (first.returncode, second.returncode) == (0, 0), first.stderr + second.stderr
+    assert (first.stdout.split()[-1], second.stdout.split()[-1]) == ("True", "False")
+
+
+@needs_numba
+def test_warm_up_compiles_every_version_a_planner_episode_uses() -> None:
+    """After the warm-up, steps of a PF-DWAA episode on two_rooms compile nothing new: the
+    warm-up passes every kernel the argument types the env and the planners pass."""
+    from acp_env._kernels import env as env_kernels
+    from acp_env.rollout import run_episode
+    from baselines._kernels import allocation, rrt
+    from baselines.policies import make_pf_dwaa
+
+    def versions() -> dict[str, list[Any]]:
+        out = {}
+        for module in (env_kernels, allocation, rrt):
+            for name in dir(module):
+                k = getattr(module, name)
+                if hasattr(k, "stats"):
+                    out[f"{module.__name__}.{name}"] = list(k.signatures)
+        return out
+
+    with use_backend("numba"):
+        backend.warmup(workers=1)
+        before = versions()
+        env = acp_env.parallel_env("two_rooms", overrides={"episode.max_time": 20.0})
+        run_episode(env, make_pf_dwaa(env, horizon=10), seed=5)
+        after = versions()
+    assert env.steps > 10  # planned and stepped (the episode ran, then ended)
+    assert after == before
+
+
+@needs_numba
+def test_acp_warmup_refuses_fewer_than_one_worker() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "acp_env.cli", "warmup", "--workers", "0"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert proc.returncode == 2
+    assert "--workers must be >= 1, got 0" in proc.stderr
