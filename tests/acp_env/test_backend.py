@@ -287,3 +287,17 @@ def test_acp_warmup_refuses_fewer_than_one_worker() -> None:
     )
     assert proc.returncode == 2
     assert "--workers must be >= 1, got 0" in proc.stderr
+
+
+def test_parallel_compile_starts_the_costliest_task_first(monkeypatch: pytest.MonkeyPatch) -> None:
+    started: list[tuple[str, str | None]] = []
+
+    def fake_worker(task: tuple[str, str | None]) -> dict[str, float]:
+        started.append(task)
+        return {str(task[1]): 1.0}
+
+    monkeypatch.setattr(backend, "_run_worker", fake_worker)
+    tasks = [(6.0, ("pkg", "small")), (20.0, ("pkg", "big")), (11.0, ("acp_env", None))]
+    seconds = backend._compile_in_parallel(tasks, workers=1)  # one at a time: the start order
+    assert started == [("pkg", "big"), ("acp_env", None), ("pkg", "small")]
+    assert seconds == {"big": 1.0, "None": 1.0, "small": 1.0}
