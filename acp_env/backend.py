@@ -176,7 +176,13 @@ def _warm_tasks() -> list[tuple[float, tuple[str, str | None]]]:
         (sum(warm.COSTS.values()), (ENV_TASK, None))
     ]
     for name, ep in _warmup_entry_points().items():
-        module = _warm_module(ep)
+        try:
+            module = _warm_module(ep)
+        except Exception as exc:
+            raise RuntimeError(
+                f"the warm-up {name!r} ({ep.value}, entry point group {WARMUP_GROUP}) could not "
+                f"be imported: {type(exc).__name__}: {exc}"
+            ) from exc
         parts = getattr(module, "PARTS", None)
         costs = getattr(module, "COSTS", {})
         if not isinstance(parts, dict):

@@ -301,3 +301,14 @@ def test_parallel_compile_starts_the_costliest_task_first(monkeypatch: pytest.Mo
     seconds = backend._compile_in_parallel(tasks, workers=1)  # one at a time: the start order
     assert started == [("pkg", "big"), ("acp_env", None), ("pkg", "small")]
     assert seconds == {"big": 1.0, "None": 1.0, "small": 1.0}
+
+
+def test_a_registered_warm_up_that_cannot_be_imported_is_named(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from importlib.metadata import EntryPoint
+
+    broken = EntryPoint("broken", "no_such_package.warm:run", backend.WARMUP_GROUP)
+    monkeypatch.setattr(backend, "_warmup_entry_points", lambda: {"broken": broken})
+    with pytest.raises(RuntimeError, match=r"'broken' \(no_such_package.warm:run.*could not be"):
+        backend._warm_tasks()
