@@ -28,6 +28,9 @@ EXPECTED_CONTACTS = 3
 # the same seed, method learned: the candidate scorer (models/macro_scorer_two_rooms)
 SCORER_COMPLETION_S = 136.8
 SCORER_CONTACTS = 4
+# the same seed of learned_mixed_scorer, method mixed_1_scorer (runs/learned_mixed_scorer)
+MIXED_SCORER_COMPLETION_S = 160.8
+MIXED_SCORER_CONTACTS = (4, 3)  # robot-robot, robot-wall
 
 
 @pytest.mark.parametrize(
@@ -83,6 +86,24 @@ def test_the_shipped_scorer_reproduces_its_evaluated_episode_off_the_rule() -> N
     assert metrics["completion_time_s"] == pytest.approx(SCORER_COMPLETION_S, abs=1e-6)
     assert metrics["collisions_robot_robot"] == SCORER_CONTACTS
     assert metrics["top_candidate_frac"] < 0.9  # its mean action is not the rule
+
+
+def test_one_scorer_robot_beside_pf_dwaa_reproduces_its_evaluated_episode() -> None:
+    """Seed 2,000,000 of learned_mixed_scorer (README, "With the shipped candidate scorer"):
+    the experiment's method, built as ``acp eval`` builds it, replays that row."""
+    config = load_experiment("learned_mixed_scorer").config
+    assert config.seeds == load_experiment("learned_vs_dwaa").config.seeds
+    methods = {m.key: m for m in config.methods}
+    assert set(methods) == {"pf_dwaa_reachable", "mixed_1_scorer", "learned"}
+    options = dict(methods["mixed_1_scorer"].options)
+    assert (REPO / str(options.pop("model"))).resolve() == SCORER
+    env = acp_env.parallel_env("two_rooms")
+    policy = make_policy("sb3", env, model=str(SCORER), **options)
+    assert isinstance(policy, MacroPolicy) and policy.scripted == ["robot_1", "robot_2", "robot_3"]
+    metrics = run_episode(env, policy, seed=2_000_000).metrics
+    assert metrics["completion_time_s"] == pytest.approx(MIXED_SCORER_COMPLETION_S, abs=1e-6)
+    contacts = (metrics["collisions_robot_robot"], metrics["collisions_robot_wall"])
+    assert contacts == MIXED_SCORER_CONTACTS
 
 
 def test_learned_vs_dwaa_evaluates_the_shipped_model_beside_pf_dwaa() -> None:
