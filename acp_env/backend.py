@@ -297,9 +297,9 @@ def warmup(workers: int | None = None) -> dict[str, Any]:
     "cache_dir": where the cache is}``. Raises ``RuntimeError`` if numba is not available or a
     warm-up fails (naming it), ``ValueError`` if ``workers`` < 1.
     """
-    if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool)):
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    if workers is not None and workers < 1:
+    if workers is not None and (
+        not isinstance(workers, int) or isinstance(workers, bool) or workers < 1
+    ):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     if not numba_available():
         raise RuntimeError(f"numba is not available: {_state.numba_error}")

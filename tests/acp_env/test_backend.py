@@ -23,8 +23,17 @@ needs_numba = pytest.mark.skipif(not numba_available(), reason="numba is not ava
 
 
 def _python(code: str, cwd: Path | None = None, **env: str) -> subprocess.CompletedProcess[str]:
+    return _run([sys.executable, "-c", code], cwd, env)
+
+
+def _acp(*args: str) -> subprocess.CompletedProcess[str]:
+    """``acp ARGS`` (the real CLI) in a subprocess."""
+    return _run([sys.executable, "-m", "acp_env.cli", *args], None, {})
+
+
+def _run(cmd: list[str], cwd: Path | None, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-c", code],
+        cmd,
         capture_output=True,
         text=True,
         timeout=600,
@@ -126,13 +135,7 @@ def test_read_only_install_compiles_into_a_temporary_cache(tmp_path: Path) -> No
 
 @needs_numba
 def test_acp_warmup_compiles_every_kernel() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "acp_env.cli", "warmup"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
+    proc = _acp("warmup")
     assert proc.returncode == 0, proc.stderr
     # the env's parts, and the planners' registered through the acp_env.warmups entry points
     for part in (
@@ -163,13 +166,7 @@ def assert_every_kernel_compiled(module: Any, exempt: tuple[str, ...] = ()) -> N
 
 
 def test_acp_bench_rejects_unknown_backends() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "acp_env.cli", "bench", "--quick", "--backends", "numpy,cuda"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
+    proc = _acp("bench", "--quick", "--backends", "numpy,cuda")
     assert proc.returncode == 2
     assert "expected a comma-separated list of numpy, numba" in proc.stderr
 
@@ -278,13 +275,7 @@ def test_warm_up_compiles_every_version_a_planner_episode_uses() -> None:
 
 @needs_numba
 def test_acp_warmup_refuses_fewer_than_one_worker() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "acp_env.cli", "warmup", "--workers", "0"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
+    proc = _acp("warmup", "--workers", "0")
     assert proc.returncode == 2
     assert "--workers must be >= 1, got 0" in proc.stderr
 

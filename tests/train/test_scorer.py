@@ -144,19 +144,19 @@ def test_scorer_starts_near_uniform_and_the_central_value_reads_team(
     assert not torch.allclose(values, o_values)
 
 
+def _macro_env(**extra: Any) -> MacroActionEnv:
+    """The chosen macro design on a small two_rooms filter (``extra``: MacroActionEnv options)."""
+    env = acp_env.parallel_env("two_rooms", **{"filter.n_particles": 300})
+    return MacroActionEnv(env, period_s=0.6, cell=1.2, distance_scale=3.0, **extra)
+
+
 def test_extra_features_describe_the_candidates() -> None:
-    env = MacroActionEnv(
-        acp_env.parallel_env("two_rooms", **{"filter.n_particles": 300}),
-        period_s=0.6,
-        cell=1.2,
-        distance_scale=3.0,
-        extra_features=True,
-    )
-    obs, _ = env.reset(seed=5)
-    assert obs["robot_0"]["goals"].shape == (8, N_FEATURES)
-    extra = obs["robot_0"]["goals_extra"]
+    env = _macro_env(extra_features=True)
+    first, _ = env.reset(seed=5)
+    assert first["robot_0"]["goals"].shape == (8, N_FEATURES)
+    extra = first["robot_0"]["goals_extra"]
     assert extra.shape == (8, N_EXTRA_FEATURES)
-    assert env.observation_space("robot_0").contains(obs["robot_0"])
+    assert env.observation_space("robot_0").contains(first["robot_0"])
     assert extra[0, 0] == pytest.approx(1.0)  # the top-ranked candidate's score ratio
     assert np.all(np.diff(extra[:, 0]) <= 1e-6)  # ranked by that score
     assert np.all(extra[:, 4] == 1.0)  # no teammate has a goal yet
@@ -167,23 +167,9 @@ def test_extra_features_describe_the_candidates() -> None:
     d = np.linalg.norm(cands[:, None] - others[None], axis=2).min(axis=1)
     assert np.allclose(obs["robot_0"]["goals_extra"][:, 4], np.minimum(d / 6.0, 1.0), atol=1e-6)
     # the same env without extra features: the same goals table, no extra key
-    plain = MacroActionEnv(
-        acp_env.parallel_env("two_rooms", **{"filter.n_particles": 300}),
-        period_s=0.6,
-        cell=1.2,
-        distance_scale=3.0,
-    )
-    p_obs, _ = plain.reset(seed=5)
+    p_obs, _ = _macro_env().reset(seed=5)
     assert "goals_extra" not in p_obs["robot_0"]
-    env2 = MacroActionEnv(
-        acp_env.parallel_env("two_rooms", **{"filter.n_particles": 300}),
-        period_s=0.6,
-        cell=1.2,
-        distance_scale=3.0,
-        extra_features=True,
-    )
-    e_obs, _ = env2.reset(seed=5)
-    assert np.array_equal(e_obs["robot_0"]["goals"], p_obs["robot_0"]["goals"])
+    assert np.array_equal(first["robot_0"]["goals"], p_obs["robot_0"]["goals"])
 
 
 def test_scorer_config_errors_name_the_field(
