@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 import acp_env
+from acp_env.backend import interruption
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -174,6 +175,9 @@ def run_suites(suites: Mapping[str, Suite], quick: bool) -> list[Record]:
                 )
             out.extend([_check_record(r) for r in records])  # all or nothing
         except Exception as exc:  # report and carry on with the other suites
+            interrupt = interruption(exc)  # Ctrl-C inside a compiled kernel stops the bench
+            if interrupt is not None:
+                raise interrupt from None
             message = f"{type(exc).__name__}: {exc}"
             print(f"  suite {name}: ERROR {message}", flush=True)
             out.append(record("suite_error", 0.0, "-", suite=name, error=message))

@@ -39,6 +39,7 @@ __all__ = [
     "compiled",
     "env_kernels",
     "get_backend",
+    "interruption",
     "numba_available",
     "set_backend",
     "use_backend",
@@ -80,6 +81,9 @@ def numba_available() -> bool:
 
             self_test()
         except Exception as exc:  # any failure (missing, broken LLVM, wrong result) falls back
+            interrupt = interruption(exc)  # but Ctrl-C during the self-test is not a failure
+            if interrupt is not None:
+                raise interrupt from None
             _state.numba_ok = False
             _state.numba_error = f"{type(exc).__name__}: {exc}"
         else:
@@ -124,6 +128,24 @@ def use_backend(name: str) -> Iterator[str]:
         yield set_backend(name)
     finally:
         _state.name = previous
+
+
+def interruption(exc: BaseException) -> KeyboardInterrupt | None:
+    """The ``KeyboardInterrupt`` (Ctrl-C, or a handler's subclass of it) behind ``exc``, if any.
+
+    A signal handler that raises while a compiled kernel runs does not surface as its own
+    exception: numba's dispatcher reports ``SystemError: ... returned a result with an exception
+    set`` and chains the handler's exception as the cause. Callers that must tell Ctrl-C from a
+    failure look through the chain with this.
+    """
+    seen: set[int] = set()
+    current: BaseException | None = exc
+    while current is not None and id(current) not in seen:
+        if isinstance(current, KeyboardInterrupt):
+            return current
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None
 
 
 def env_kernels() -> ModuleType | None:

@@ -23,6 +23,7 @@ from typing import Any
 
 import yaml
 
+from acp_env.backend import interruption
 from acp_env.config import ScenarioError
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_ENVIRONMENT", "main"]
@@ -231,7 +232,13 @@ def dispatch(args: argparse.Namespace) -> int:
     """Run a parsed subcommand: bad input is one message and exit 2, a failure of the machine
     (an ``OSError`` such as a full disk, a crashed worker) one message and exit 3, Ctrl-C 130."""
     try:
-        return int(args.func(args))
+        try:
+            return int(args.func(args))
+        except SystemError as exc:  # Ctrl-C inside a compiled kernel comes wrapped in one
+            interrupt = interruption(exc)
+            if interrupt is None:
+                raise
+            raise interrupt from None
     except _BAD_INPUT as exc:
         text = _os_error(exc) if isinstance(exc, OSError) else str(exc)
         print(f"acp {args.command}: error: {text}", file=sys.stderr)

@@ -110,16 +110,17 @@ def _stop(executor: ProcessPoolExecutor, finished: bool) -> None:
         executor.shutdown(wait=True)
         return
     processes = list((getattr(executor, "_processes", None) or {}).values())
+    # taken before shutdown(), which drops the pool's reference to its manager thread
+    manager = getattr(executor, "_executor_manager_thread", None)
     executor.shutdown(wait=False, cancel_futures=True)
     for p in processes:  # the pool has no public kill; its worker processes are ours
         if p.is_alive():
             p.terminate()
     for p in processes:
         p.join(timeout=5)
-    # Let the pool's manager thread finish closing its wake-up pipe now: at interpreter exit
-    # concurrent.futures writes to that pipe, and racing its close printed an OSError traceback
-    # after a clean Ctrl-C (seen under load).
-    manager = getattr(executor, "_executor_manager_thread", None)
+    # Let the manager thread finish closing its wake-up pipe now: at interpreter exit
+    # concurrent.futures writes to that pipe, and racing its close printed an OSError
+    # (EBADF) traceback after a clean Ctrl-C (seen under load, CPython 3.11).
     if manager is not None:
         manager.join(timeout=5)
 

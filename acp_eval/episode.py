@@ -238,7 +238,7 @@ def run_spec(spec: EpisodeSpec) -> EpisodeOutcome:
     past ``spec.wall_time_limit_s`` (an error row saying so); a ``KeyboardInterrupt`` still
     propagates.
     """
-    from acp_env.backend import get_backend
+    from acp_env.backend import get_backend, interruption
     from acp_env.policies import make_policy
     from acp_env.rollout import run_episode
 
@@ -265,6 +265,9 @@ def run_spec(spec: EpisodeSpec) -> EpisodeOutcome:
         )
         env.close()
     except Exception as exc:  # one failing episode must not stop the run
+        interrupt = interruption(exc)  # Ctrl-C inside a compiled kernel: numba's SystemError
+        if interrupt is not None:
+            raise interrupt from None
         if timer.expired and not isinstance(exc, EpisodeTimeout):
             # the alarm fired inside a compiled kernel: numba re-raised it as a SystemError
             exc = EpisodeTimeout(_timeout_message(spec.wall_time_limit_s or 0.0))

@@ -202,6 +202,24 @@ def test_failing_suites_become_error_records(capsys: pytest.CaptureFixture[str])
     assert type(out[3]["params"]["horizon"]) is int
 
 
+def test_ctrl_c_inside_a_compiled_kernel_stops_the_bench_instead_of_an_error_record() -> None:
+    ran: list[str] = []
+
+    def interrupted(quick: bool) -> list[dict]:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:  # numba's dispatcher wraps it so
+            raise SystemError("CPUDispatcher returned a result with an exception set") from exc
+
+    def later(quick: bool) -> list[dict]:
+        ran.append("later")
+        return []
+
+    with pytest.raises(KeyboardInterrupt):
+        run_suites({"interrupted": interrupted, "later": later}, quick=True)
+    assert ran == []
+
+
 def test_speedups_pair_the_backends() -> None:
     records = [
         record("pf_step_us", 300.0, "us", n_particles=1000, backend="numpy"),

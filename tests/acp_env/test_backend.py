@@ -64,6 +64,26 @@ def test_acp_backend_environment_variable() -> None:
     assert "ACP_BACKEND must be one of ['numpy', 'numba'], got 'fortran'" in bad.stderr
 
 
+def _ctrl_c_inside_a_kernel() -> None:
+    """What numba's dispatcher makes of a KeyboardInterrupt raised inside a kernel."""
+    try:
+        raise KeyboardInterrupt
+    except KeyboardInterrupt as exc:
+        raise SystemError("CPUDispatcher returned a result with an exception set") from exc
+
+
+def test_ctrl_c_during_the_self_test_interrupts_and_does_not_fall_back(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import acp_env._kernels as kernels
+
+    monkeypatch.setattr(kernels, "self_test", _ctrl_c_inside_a_kernel)
+    monkeypatch.setattr(backend._state, "numba_ok", None)
+    with pytest.raises(KeyboardInterrupt):
+        backend.numba_available()
+    assert backend._state.numba_ok is None  # undecided: the next call tests again
+
+
 def test_failed_self_test_falls_back_with_one_warning(monkeypatch: pytest.MonkeyPatch) -> None:
     import acp_env._kernels as kernels
 

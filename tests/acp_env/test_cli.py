@@ -105,3 +105,43 @@ def test_unknown_subcommand_is_an_argparse_error(capsys: pytest.CaptureFixture[s
         main(["fly"])
     assert info.value.code == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_ctrl_c_wrapped_by_a_compiled_kernel_is_an_interruption(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """numba's dispatcher hands a KeyboardInterrupt raised inside a kernel on as a SystemError
+    caused by it: the CLI must still say "interrupted" and exit 130, not print a traceback."""
+    import argparse
+
+    from acp_env.cli import dispatch
+
+    def ctrl_c_in_a_kernel(args: argparse.Namespace) -> int:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise SystemError("CPUDispatcher returned a result with an exception set") from exc
+
+    def a_real_system_error(args: argparse.Namespace) -> int:
+        raise SystemError("not an interruption")
+
+    assert dispatch(argparse.Namespace(command="train", func=ctrl_c_in_a_kernel)) == 130
+    assert capsys.readouterr().err == "acp train: interrupted\n"
+    with pytest.raises(SystemError, match="not an interruption"):
+        dispatch(argparse.Namespace(command="train", func=a_real_system_error))
+
+
+def test_interruption_finds_the_ctrl_c_behind_a_chain() -> None:
+    from acp_env.backend import interruption
+
+    ctrl_c = KeyboardInterrupt()
+    wrapped = SystemError("dispatcher")
+    wrapped.__cause__ = ctrl_c
+    outer = RuntimeError("outer")
+    outer.__context__ = wrapped
+    assert interruption(outer) is ctrl_c
+    assert interruption(ValueError("plain")) is None
+    loop = ValueError("a")
+    loop.__context__ = ValueError("b")
+    loop.__context__.__context__ = loop  # a cycle must end, not spin
+    assert interruption(loop) is None

@@ -415,3 +415,57 @@ def test_the_backend_is_chosen_before_the_wall_clock_starts(
     outcome = run_spec(spec)
     assert "wall-time limit of 0.3 s" in outcome.row["message"]
     assert backend.get_backend() == "numba"
+
+
+def test_ctrl_c_inside_a_compiled_kernel_interrupts_instead_of_failing_the_episode(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Ctrl-C that lands inside a numba kernel arrives as the dispatcher's ``SystemError`` with
+    the ``KeyboardInterrupt`` as its cause: the episode must not become an error row (a rerun
+    with --resume would then skip it), the interruption must go on up."""
+    import acp_env.policies as policies
+    from acp_eval.config import load_experiment
+    from acp_eval.episode import run_spec
+    from acp_eval.specs import expand
+
+    config, base, _ = load_experiment(quick_experiment(1))
+    (spec,) = expand(config, base)
+
+    class CtrlCInsideAKernel:
+        def reset(self, seed: int | None = None) -> None:
+            pass
+
+        def act(self, observations: object, infos: object) -> object:
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt as exc:
+                raise SystemError("CPUDispatcher returned a result with an exception set") from exc
+
+    monkeypatch.setattr(policies, "make_policy", lambda name, env, **options: CtrlCInsideAKernel())
+    with pytest.raises(KeyboardInterrupt):
+        run_spec(spec)
+
+
+def test_an_interrupted_local_pool_leaves_no_manager_thread_behind() -> None:
+    """After Ctrl-C the pool's manager thread must have closed its wake-up pipe before the
+    interpreter exits; racing that close printed an EBADF traceback after a clean Ctrl-C."""
+    import threading
+    from concurrent.futures import process
+
+    from acp_eval.backends import run_local
+    from acp_eval.config import load_experiment
+    from acp_eval.specs import expand
+
+    config, base, _ = load_experiment(quick_experiment(6, max_time=5.0))
+    outcomes = run_local(expand(config, base), _slow_outcome, workers=2)
+    next(outcomes)
+    outcomes.close()  # what an interruption does to the generator
+    managers = [t for t in threading.enumerate() if isinstance(t, process._ExecutorManagerThread)]
+    assert managers == []
+
+
+def _slow_outcome(spec: object) -> object:
+    from acp_eval.episode import error_outcome
+
+    time.sleep(0.2 if spec.seed == spec.seed // 2 * 2 else 2.0)  # type: ignore[attr-defined]
+    return error_outcome(spec, "slow")  # type: ignore[arg-type]
