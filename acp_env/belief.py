@@ -352,7 +352,8 @@ class ParticleFilter:
             raise ValueError(f"update: {len(xy)} robot positions but {len(z)} readings")
         fp = self.floorplan
         model = sensor.kernel_model(fp)  # the reader's model on the filter's floor plan
-        normals = rng.standard_normal(self.positions.shape)
+        # rng.standard_normal(positions.shape), drawn from rng's own stream by a kernel
+        normals = kernels.draw_standard_normal(rng, self.positions.size).reshape(-1, 2)
         robot, point, likelihood = kernels.pf_predict_pairs(
             self.positions,
             self._rects,
@@ -370,12 +371,12 @@ class ParticleFilter:
             with np.errstate(divide="ignore"):
                 values = np.log(likelihood)
         self.last_collapse = None
-        finite, shifted = kernels.pf_posterior(
+        finite, shifted, distinct, slot = kernels.pf_posterior(
             self._log_weights, robot, point, values, z, sensor.fp, sensor._log_rest
         )
         if finite and self.resample_mode == "always":  # the weights are only resampled
             self.positions, self._rects = kernels.pf_normalise_resample(
-                self.positions, self._rects, np.exp(shifted), rng.random()
+                self.positions, self._rects, np.exp(distinct), slot, rng.random()
             )
             self._store_uniform()
             return

@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from acp_env._kernels import helper, inline, kernel
+from acp_env._kernels.pcg64 import draw_standard_normal  # noqa: F401 (the filter's noise)
 
 # ------------------------------------------------------------------------------ numerics
 
@@ -560,6 +561,37 @@ def shift_by_max(log_w: np.ndarray) -> tuple[bool, np.ndarray]:
     return True, shifted
 
 
+@helper
+def _distinct(shifted: np.ndarray, pair_point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(distinct, slot)`` with ``shifted == distinct[slot]``: slot 0 holds the value of the
+    first particle that no pair reaches, and every particle with exactly that value shares it;
+    each other particle has a slot of its own. After a resampling the particles out of every
+    robot's range all have one log-weight, so ``distinct`` is short: numpy's ``exp`` of it,
+    indexed by ``slot``, is ``exp(shifted)`` bit for bit (equal inputs, equal outputs; -0.0
+    and 0.0 both give 1) at the cost of a few exponentials instead of N."""
+    n = shifted.size
+    reached = np.zeros(n, np.bool_)
+    for q in range(pair_point.size):
+        reached[pair_point[q]] = True
+    common = shifted[0]
+    for j in range(n):
+        if not reached[j]:
+            common = shifted[j]
+            break
+    distinct = np.empty(n + 1)
+    distinct[0] = common
+    slot = np.empty(n, np.int64)
+    k = 1
+    for j in range(n):
+        if shifted[j] == common:
+            slot[j] = 0
+        else:
+            distinct[k] = shifted[j]
+            slot[j] = k
+            k += 1
+    return distinct[:k], slot
+
+
 @kernel
 def pf_posterior(
     prior: np.ndarray,
@@ -569,11 +601,14 @@ def pf_posterior(
     readings: np.ndarray,
     fp: float,
     log_rest: np.ndarray,
-) -> tuple[bool, np.ndarray]:
-    """:func:`sum_log_likelihood` then :func:`shift_by_max`, in one call."""
-    return shift_by_max(
+) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`sum_log_likelihood` then :func:`shift_by_max`, in one call, and the shifted
+    values as :func:`_distinct` gives them: ``(finite, shifted, distinct, slot)``."""
+    finite, shifted = shift_by_max(
         sum_log_likelihood(prior, pair_robot, pair_point, values, readings, fp, log_rest)
     )
+    distinct, slot = _distinct(shifted, pair_point)
+    return finite, shifted, distinct, slot
 
 
 @kernel
@@ -686,13 +721,20 @@ def pf_resample(
 
 @kernel
 def pf_normalise_resample(
-    positions: np.ndarray, rects: np.ndarray, exp_shifted: np.ndarray, u: float
+    positions: np.ndarray,
+    rects: np.ndarray,
+    exp_distinct: np.ndarray,
+    slot: np.ndarray,
+    u: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``ParticleFilter._normalise_shifted`` then :func:`pf_resample`, given
-    ``exp_shifted`` (N,) = ``exp(log_w - max)`` (numpy's ``exp``): the weights are the
-    exponentials over their sum (numpy's pairwise sum), and systematic resampling with the
-    uniform draw ``u`` gives the new ``(positions, rects)``."""
-    n = exp_shifted.size
+    """``ParticleFilter._normalise_shifted`` then :func:`pf_resample`, given the exponentials
+    ``exp_distinct[slot]`` (N,) = ``exp(log_w - max)`` (numpy's ``exp``, see
+    :func:`_distinct`): the weights are the exponentials over their sum (numpy's pairwise sum),
+    and systematic resampling with the uniform draw ``u`` gives the new ``(positions, rects)``."""
+    n = slot.size
+    exp_shifted = np.empty(n)
+    for j in range(n):
+        exp_shifted[j] = exp_distinct[slot[j]]
     total = pairwise_sum(exp_shifted, np.int64(0), np.int64(n))
     cumulative = np.empty(n)  # np.cumsum of the weights exp_shifted / total
     acc = 0.0

@@ -112,9 +112,34 @@ def test_normalise_then_resample_is_the_references(n: int, seed: int, u: float) 
             return u
 
     idx = systematic_resample(weights, _Fixed())  # type: ignore[arg-type]
-    got = _kernels().pf_normalise_resample(positions, rects, np.exp(shifted), u)
+    every_slot = np.arange(n)  # each particle's exponential given as it is
+    got = _kernels().pf_normalise_resample(positions, rects, np.exp(shifted), every_slot, u)
     np.testing.assert_array_equal(got[0], positions[idx])
     np.testing.assert_array_equal(got[1], rects[idx])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 400), st.integers(0, 2**32 - 1), st.booleans())
+def test_distinct_exponentials_are_numpys_exp_of_every_particle(
+    n: int, seed: int, uniform: bool
+) -> None:
+    """The posterior's ``(distinct, slot)``: ``exp(distinct)[slot]`` is ``exp(shifted)`` bit
+    for bit, with one slot for the particles no pair reaches when they share a value."""
+    rng = np.random.default_rng(seed)
+    prior = np.full(n, -math.log(n)) if uniform else np.log(rng.random(n))
+    point = np.unique(rng.integers(0, n, rng.integers(0, n + 1)))
+    robot = np.zeros(point.size, np.int64)
+    values = np.log(rng.random(point.size))
+    readings = np.zeros(1, bool)
+    log_rest = np.log(np.array([0.99, 0.01]))
+    finite, shifted, distinct, slot = _kernels().pf_posterior(
+        prior, robot, point, values, readings, 0.01, log_rest
+    )
+    assert finite
+    np.testing.assert_array_equal(distinct[slot], shifted)
+    np.testing.assert_array_equal(np.exp(distinct)[slot], np.exp(shifted))
+    if uniform and point.size < n:
+        assert distinct.size <= point.size + 1  # the particles out of range share one slot
 
 
 def _sensor(scenario: str, **overrides: Any) -> tuple[RFIDSensor, FloorPlan]:
