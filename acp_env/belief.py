@@ -342,46 +342,56 @@ class ParticleFilter:
         sensor: RFIDSensor,
         rng: np.random.Generator,
     ) -> None:
-        """:meth:`step` in three fused kernels (predict + in-range pairs, posterior + its max,
-        normalisation + resampling); numpy's ``log``/``exp`` between them, the collapse recovery
-        and the ``ess`` resampling rule in Python. The same draws from ``rng`` in the same order,
-        the same results."""
+        """:meth:`step` compiled: one kernel (``pf_step``) when ``rng`` is numpy's PCG64 and
+        numpy's ``log``/``exp`` are the C library's on this CPU (:func:`libm_is_numpys`),
+        otherwise three (predict + in-range pairs, posterior + its max, normalisation +
+        resampling) with numpy's ``log``/``exp`` and draws between them. The collapse recovery
+        and the ``ess`` resampling rule stay in Python. The same draws from ``rng`` in the same
+        order, the same results."""
         xy = np.ascontiguousarray(robot_xy, dtype=np.float64).reshape(-1, 2)
         z = np.ascontiguousarray(readings, dtype=np.bool_).reshape(-1)
         if len(xy) != len(z):
             raise ValueError(f"update: {len(xy)} robot positions but {len(z)} readings")
         fp = self.floorplan
         model = sensor.kernel_model(fp)  # the reader's model on the filter's floor plan
-        # rng.standard_normal(positions.shape), drawn from rng's own stream by a kernel
-        normals = kernels.draw_standard_normal(rng, self.positions.size).reshape(-1, 2)
-        robot, point, likelihood = kernels.pf_predict_pairs(
-            self.positions,
-            self._rects,
-            normals,
-            self.sigma,
-            0.5 * fp.wall_thickness,
-            xy,
-            z,
-            sensor.max_range**2,
-            *model,
-        )
-        if likelihood.all():  # the common case, without errstate's cost
-            values = np.log(likelihood)
-        else:  # an impossible reading somewhere (fp = 0 or fn = 0): log 0 = -inf
-            with np.errstate(divide="ignore"):
-                values = np.log(likelihood)
+        moves = (self.sigma, 0.5 * fp.wall_thickness, xy, z, sensor.max_range**2, *model)
+        always = self.resample_mode == "always"  # then the weights are only resampled
         self.last_collapse = None
-        finite, shifted, distinct, slot = kernels.pf_posterior(
-            self._log_weights, robot, point, values, z, sensor.fp, sensor._log_rest
-        )
-        if finite and self.resample_mode == "always":  # the weights are only resampled
-            self.positions, self._rects = kernels.pf_normalise_resample(
-                self.positions, self._rects, np.exp(distinct), slot, rng.random()
+        words = kernels.words_of(rng)  # a view of rng's PCG64 state, or None
+        if words is not None and kernels.libm_is_numpys():
+            state = (self.positions, self._rects, self._log_weights, words, always)
+            finite, resampled, positions, rects, log_w = kernels.pf_step(
+                *state, *moves, sensor._log_rest
             )
-            self._store_uniform()
-            return
+            if resampled:
+                self.positions, self._rects = positions, rects
+                self._store_uniform()
+                return
+        else:
+            normals = (
+                rng.standard_normal(self.positions.shape)
+                if words is None
+                else kernels.standard_normal(words, self.positions.size).reshape(-1, 2)
+            )
+            robot, point, likelihood = kernels.pf_predict_pairs(
+                self.positions, self._rects, normals, *moves
+            )
+            if likelihood.all():  # the common case, without errstate's cost
+                values = np.log(likelihood)
+            else:  # an impossible reading somewhere (fp = 0 or fn = 0): log 0 = -inf
+                with np.errstate(divide="ignore"):
+                    values = np.log(likelihood)
+            finite, log_w, distinct, slot = kernels.pf_posterior(
+                self._log_weights, robot, point, values, z, sensor.fp, sensor._log_rest
+            )
+            if finite and always:
+                self.positions, self._rects = kernels.pf_normalise_resample(
+                    self.positions, self._rects, np.exp(distinct), slot, rng.random()
+                )
+                self._store_uniform()
+                return
         if finite:
-            self._normalise_shifted(shifted)
+            self._normalise_shifted(log_w)
         else:
             self._recover(xy, z, sensor, rng)
         self.resample(rng)

@@ -6,9 +6,9 @@ of this module). Each
 kernel and every compiled function it calls live in the same file, so numba's on-disk cache (keyed
 on the file) is never stale. Kernels are plain ``@njit`` functions over arrays: serial,
 ``fastmath`` off, no recursion, no numpy ``Generator`` (random numbers are drawn with numpy by the
-caller, from the episode's generator, and passed in as arrays; the particle filter's normals are
-drawn by ``pcg64`` from a view of that generator's own PCG64 state: numpy's numbers, numpy's
-stream).
+caller, from the episode's generator, and passed in as arrays; the particle filter draws its
+normals and its resampling uniform in the kernel, from a view of that generator's own PCG64 state
+(``pcg64.words_of``): numpy's numbers, numpy's stream).
 """
 
 from __future__ import annotations

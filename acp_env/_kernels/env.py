@@ -5,7 +5,10 @@ Every kernel reproduces its numpy reference operation by operation (same formula
 of floating-point operations, numpy's pairwise summation where numpy sums), so positions,
 resampling indices, readings and rasters are bit for bit those of the reference. The exceptions
 are ``log``/``exp``, which here are the C library's (numpy's SIMD versions may differ in the last
-bit); ``erfc`` is a port of scipy's (cephes) so that it matches ``scipy.special.erfc`` exactly.
+bit: the one-kernel filter step ``pf_step``, which computes both, runs only where they do not,
+see ``libm_is_numpys``); ``erfc`` is a port of scipy's (cephes) so that it matches
+``scipy.special.erfc`` exactly. The PCG64 section draws numpy's normals and uniforms from a
+generator's own state (``acp_env._kernels.pcg64``).
 
 Floor-plan arrays (from :class:`acp_env.maps.FloorPlan`, see ``FloorPlan.kernel_geometry``):
 ``blocks`` (⌈R/8⌉, ⌈C/8⌉) int16 the label shared by all cells of an 8 × 8 block, or -3 (a small
@@ -18,11 +21,22 @@ table that stays in cache: most points are answered by it),
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
+from numba.np.random._constants import (  # numpy's ziggurat tables, as numba copied them
+    fi_double,
+    ki_double,
+    wi_double,
+    ziggurat_nor_inv_r,
+    ziggurat_nor_r,
+)
 
 from acp_env._kernels import helper, inline, kernel
-from acp_env._kernels.pcg64 import draw_standard_normal  # noqa: F401 (the filter's noise)
+from acp_env._kernels.pcg64 import words_of  # noqa: F401 (the generators' state views)
 
 # ------------------------------------------------------------------------------ numerics
 
@@ -212,6 +226,107 @@ def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
             n_values -= 1
             top -= 1
     return 0.0 + values[0]
+
+
+# ------------------------------------------------------------------------------ PCG64 stream
+# numpy's algorithms (``numpy/random/src/pcg64/pcg64.h``: step, then XSL-RR output;
+# ``distributions.c``: ``random_standard_normal``, ``next_double``) with numpy's ziggurat tables
+# (as numba ships them for its own ``Generator`` support); the ziggurat's rejection branches call
+# the C library's ``exp`` and ``log1p``, as numpy does. ``words`` is a generator's state view
+# (``acp_env._kernels.pcg64.words_of``), advanced in place.
+
+_MULT_LO = np.uint64(0x4385DF649FCCF645)  # PCG_DEFAULT_MULTIPLIER_128, low and high words
+_MULT_HI = np.uint64(0x2360ED051FC65DA4)
+_U1, _U8, _U11, _U58, _U63 = (np.uint64(k) for k in (1, 8, 11, 58, 63))
+_LOW52 = np.uint64(0x000FFFFFFFFFFFFF)
+_BYTE = np.uint64(0xFF)
+_TO_DOUBLE = 1.0 / 9007199254740992.0  # 2**-53
+
+
+@intrinsic
+def _mulhi(typingctx: object, a: types.Integer, b: types.Integer) -> tuple[Any, Any]:
+    """The high 64 bits of the 128-bit product ``a * b`` (uint64): one ``mul`` on x86-64, as
+    numpy's ``__uint128_t`` arithmetic compiles to."""
+
+    def codegen(context: object, builder: ir.IRBuilder, signature: object, args: list[Any]) -> Any:
+        wide = ir.IntType(128)
+        product = builder.mul(builder.zext(args[0], wide), builder.zext(args[1], wide))
+        return builder.trunc(builder.lshr(product, ir.Constant(wide, 64)), ir.IntType(64))
+
+    return types.uint64(types.uint64, types.uint64), codegen
+
+
+@inline
+def _step(
+    lo: np.uint64, hi: np.uint64, inc_lo: np.uint64, inc_hi: np.uint64
+) -> tuple[np.uint64, np.uint64, np.uint64]:
+    """``pcg64_next64``: the new state ``(lo, hi)`` = state · multiplier + increment
+    (mod 2**128), and the XSL-RR output of the new state."""
+    new_hi = _mulhi(lo, _MULT_LO) + lo * _MULT_HI + hi * _MULT_LO  # type: ignore[call-arg]
+    new_lo = lo * _MULT_LO
+    added = new_lo + inc_lo
+    new_hi = new_hi + inc_hi + (_U1 if added < new_lo else np.uint64(0))
+    x = new_hi ^ added
+    rot = new_hi >> _U58
+    return added, new_hi, (x >> rot) | (x << ((np.uint64(64) - rot) & _U63))
+
+
+@inline
+def _next64(words: np.ndarray) -> np.uint64:
+    """One 64-bit output; the state is read from and written back to ``words``."""
+    lo, hi, out = _step(words[0], words[1], words[2], words[3])
+    words[0], words[1] = lo, hi
+    return out
+
+
+@inline
+def _next_double(words: np.ndarray) -> float:
+    return float(np.int64(_next64(words) >> _U11)) * _TO_DOUBLE
+
+
+@helper
+def _rejected(words: np.ndarray, idx: np.uint64, rabs: np.uint64, x: float) -> tuple[bool, float]:
+    """The ziggurat's slow path for a first draw outside its layer's box (0.7 % of draws):
+    ``(accepted, value)``; more draws come from ``words``."""
+    if idx == 0:  # the tail beyond r
+        while True:
+            xx = -ziggurat_nor_inv_r * np.log1p(-_next_double(words))
+            yy = -np.log1p(-_next_double(words))
+            if yy + yy > xx * xx:
+                if (rabs >> _U8) & _U1:
+                    return True, -(ziggurat_nor_r + xx)
+                return True, ziggurat_nor_r + xx
+    u = _next_double(words)
+    return (fi_double[idx - _U1] - fi_double[idx]) * u + fi_double[idx] < np.exp(-0.5 * x * x), x
+
+
+@kernel
+def standard_normal(words: np.ndarray, n: int) -> np.ndarray:
+    """``rng.standard_normal(n)`` for the generator whose state view is ``words``: numpy's
+    ``random_standard_normal`` (ziggurat, 256 layers) n times."""
+    out = np.empty(n)
+    lo, hi, inc_lo, inc_hi = words[0], words[1], words[2], words[3]
+    for i in range(n):
+        while True:
+            lo, hi, r = _step(lo, hi, inc_lo, inc_hi)
+            idx = r & _BYTE
+            r = r >> _U8
+            rabs = (r >> _U1) & _LOW52
+            # rabs < 2**52: exact, and a signed conversion is one instruction
+            x = float(np.int64(rabs)) * wi_double[idx]
+            if r & _U1:
+                x = -x
+            if rabs < ki_double[idx]:  # 99.3 % of the draws
+                out[i] = x
+                break
+            words[0], words[1] = lo, hi
+            accepted, x = _rejected(words, idx, rabs, x)
+            lo, hi = words[0], words[1]
+            if accepted:
+                out[i] = x
+                break
+    words[0], words[1] = lo, hi
+    return out
 
 
 # ------------------------------------------------------------------------------ geometry
@@ -729,12 +844,22 @@ def pf_normalise_resample(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``ParticleFilter._normalise_shifted`` then :func:`pf_resample`, given the exponentials
     ``exp_distinct[slot]`` (N,) = ``exp(log_w - max)`` (numpy's ``exp``, see
-    :func:`_distinct`): the weights are the exponentials over their sum (numpy's pairwise sum),
-    and systematic resampling with the uniform draw ``u`` gives the new ``(positions, rects)``."""
+    :func:`_distinct`): the new ``(positions, rects)``."""
     n = slot.size
     exp_shifted = np.empty(n)
     for j in range(n):
         exp_shifted[j] = exp_distinct[slot[j]]
+    return _resample_exponentials(positions, rects, exp_shifted, u)
+
+
+@helper
+def _resample_exponentials(
+    positions: np.ndarray, rects: np.ndarray, exp_shifted: np.ndarray, u: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The weights are the exponentials ``exp_shifted`` (N,) over their sum (numpy's pairwise
+    sum), and systematic resampling with the uniform draw ``u`` gives the new
+    ``(positions, rects)``."""
+    n = exp_shifted.size
     total = pairwise_sum(exp_shifted, np.int64(0), np.int64(n))
     cumulative = np.empty(n)  # np.cumsum of the weights exp_shifted / total
     acc = 0.0
@@ -756,6 +881,129 @@ def pf_normalise_resample(
             filled += 1
         previous = edge
     return new_positions[:filled], new_rects[:filled]
+
+
+@kernel
+def pf_step(
+    positions: np.ndarray,
+    rects: np.ndarray,
+    prior: np.ndarray,
+    words: np.ndarray,
+    resample: bool,
+    sigma: float,
+    step: float,
+    robot_xy: np.ndarray,
+    readings: np.ndarray,
+    r2: float,
+    r50: float,
+    scale: float,
+    fp: float,
+    gain: float,
+    occlusion: bool,
+    wall2: float,
+    blocks: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+    log_rest: np.ndarray,
+) -> tuple[bool, bool, np.ndarray, np.ndarray, np.ndarray]:
+    """One whole ``ParticleFilter.step`` on a PCG64 generator's stream ``words``:
+    ``(finite, resampled, positions, rects, log_w)``.
+
+    The normals (:func:`standard_normal`), :func:`pf_predict_pairs` (``positions`` moved in
+    place), the pairs' ``log``, :func:`pf_posterior`'s log-weights shifted by their max, and
+    if they are finite and ``resample``: their ``exp``, the uniform draw and the systematic
+    resampling (``resampled`` True, the new ``positions``, ``rects``). Otherwise the caller goes
+    on from ``log_w`` (the collapse recovery, the ``ess`` rule) with the generator where numpy
+    would have it. ``log`` and ``exp`` are the C library's: call this only where numpy's are
+    too (:func:`libm_is_numpys`), or the weights could differ from the reference's in the last
+    bit.
+    """
+    n = positions.shape[0]
+    normals = standard_normal(words, 2 * n).reshape(n, 2)
+    robot, point, likelihood = pf_predict_pairs(
+        positions,
+        rects,
+        normals,
+        sigma,
+        step,
+        robot_xy,
+        readings,
+        r2,
+        r50,
+        scale,
+        fp,
+        gain,
+        occlusion,
+        wall2,
+        blocks,
+        label,
+        ids,
+        bounds,
+        ox,
+        oy,
+        inv_cell,
+        rows,
+        cols,
+    )
+    values = np.empty(likelihood.size)
+    for q in range(likelihood.size):
+        values[q] = math.log(likelihood[q])  # log 0 = -inf, as numpy's (an impossible reading)
+    finite, shifted = shift_by_max(
+        sum_log_likelihood(prior, robot, point, values, readings, fp, log_rest)
+    )
+    if not (finite and resample):
+        return finite, False, positions, rects, shifted
+    distinct, slot = _distinct(shifted, point)
+    exp_distinct = np.empty(distinct.size)
+    for k in range(distinct.size):
+        exp_distinct[k] = math.exp(distinct[k])
+    exp_shifted = np.empty(n)
+    for j in range(n):
+        exp_shifted[j] = exp_distinct[slot[j]]
+    new_positions, new_rects = _resample_exponentials(
+        positions, rects, exp_shifted, _next_double(words)
+    )
+    return True, True, new_positions, new_rects, shifted
+
+
+@kernel
+def log_exp(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The C library's ``(log(x), exp(y))``, elementwise, as the kernels compute them."""
+    logs = np.empty(x.size)
+    for i in range(x.size):
+        logs[i] = math.log(x[i])
+    exps = np.empty(y.size)
+    for i in range(y.size):
+        exps[i] = math.exp(y[i])
+    return logs, exps
+
+
+class _Libm:
+    same: bool | None = None
+
+
+def libm_is_numpys() -> bool:
+    """True if numpy's float64 ``log`` and ``exp`` give the C library's results on this CPU
+    (checked once, on 40,000 values over the ranges the filter meets).
+
+    numpy computes them with its own SIMD code where the CPU has AVX-512 (``X86_V4``), and
+    those may differ from the C library's in the last bit; elsewhere (AVX2, ARM) numpy calls the
+    C library. :func:`pf_step` computes both in the kernel, so it is used only where they agree.
+    """
+    if _Libm.same is None:
+        rng = np.random.default_rng(0)
+        x = np.concatenate([rng.random(20_000), [1.0, 0.5, 1e-300, 5e-324, 0.0]])
+        y = np.concatenate([-800.0 * rng.random(20_000) ** 3, [0.0, -0.0, -np.inf, -745.2]])
+        logs, exps = log_exp(x, y)
+        with np.errstate(divide="ignore"):
+            _Libm.same = bool(np.array_equal(logs, np.log(x)) and np.array_equal(exps, np.exp(y)))
+    return _Libm.same
 
 
 # ------------------------------------------------------------------------------ sensor

@@ -55,6 +55,13 @@ def _pf_methods() -> None:
     pf.update(robots, np.array([True, False]), env.sensor, rng)
     pf.resample(rng)
     pf.update(robots + 100.0, np.array([True, False]), env.sensor, rng)  # a collapse
+    # the three-kernel step: a generator that is not PCG64 (numpy's normals), and the
+    # compiled normals it uses where numpy's log/exp are not the C library's
+    other = np.random.Generator(np.random.MT19937(0))
+    pf.step(robots, np.array([False, False]), env.sensor, other)
+    from acp_env._kernels import env as kernels
+
+    kernels.standard_normal(kernels.words_of(rng), 8)
     env.sensor.log_likelihood_many(robots, np.array([True, False]), pf.positions)
     env.sensor.sample_many(robots, pf.positions[0], rng.random(2))
     pf.accessible_mass()

@@ -30,6 +30,17 @@ def _kernels() -> Any:
     return env
 
 
+@pytest.fixture(params=["one kernel", "three kernels"])
+def pf_path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """The compiled filter step both ways: ``pf_step`` (where numpy's log/exp are the C
+    library's) and the three kernels with numpy's log/exp between them (everywhere else)."""
+    kernels = _kernels()
+    if request.param == "one kernel" and not kernels.libm_is_numpys():
+        pytest.skip("numpy's log/exp are not the C library's on this CPU: pf_step is not used")
+    monkeypatch.setattr(kernels._Libm, "same", request.param == "one kernel")
+    return str(request.param)
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.floats(-40.0, 40.0, allow_nan=False), min_size=1, max_size=50))
 def test_erfc_is_scipys_bit_for_bit(values: list[float]) -> None:
@@ -187,9 +198,11 @@ def test_sample_many_matches_sample(scenario: str) -> None:
             assert detections.tolist() == [d for _, d in ref]
 
 
-def _pf_run(backend: str, scenario: str, steps: int, **overrides: Any) -> list[tuple]:
+def _pf_run(
+    backend: str, scenario: str, steps: int, bit_generator: Any = np.random.PCG64, **overrides: Any
+) -> list[tuple]:
     env = acp_env.parallel_env(scenario, **overrides)
-    rng = np.random.default_rng(11)
+    rng = np.random.Generator(bit_generator(11))
     with use_backend(backend):
         pf = ParticleFilter(env.floorplan, 1500, 0.15, rng, env.config.filter.resample)
         out = []
@@ -210,9 +223,13 @@ def _pf_run(backend: str, scenario: str, steps: int, **overrides: Any) -> list[t
         ("hospital", {"filter.resample": "ess"}),
     ],
 )
-def test_particle_filter_steps_match(scenario: str, overrides: dict[str, Any]) -> None:
-    ref = _pf_run("numpy", scenario, 40, **overrides)
-    got = _pf_run("numba", scenario, 40, **overrides)
+@pytest.mark.parametrize("bit_generator", [np.random.PCG64, np.random.MT19937])
+def test_particle_filter_steps_match(
+    scenario: str, overrides: dict[str, Any], bit_generator: Any, pf_path: str
+) -> None:
+    """Also with a generator that is not PCG64 (its normals drawn by numpy) on both paths."""
+    ref = _pf_run("numpy", scenario, 40, bit_generator, **overrides)
+    got = _pf_run("numba", scenario, 40, bit_generator, **overrides)
     for (p0, lw0, w0, c0), (p1, lw1, w1, c1) in zip(ref, got, strict=True):
         np.testing.assert_array_equal(p1, p0)
         np.testing.assert_array_equal(lw1, lw0)
@@ -291,7 +308,7 @@ def _assert_same(a: Any, b: Any, where: str) -> None:
     ],
 )
 def test_whole_episodes_match(
-    scenario: str, seed: int, overrides: dict[str, Any], positives: bool
+    scenario: str, seed: int, overrides: dict[str, Any], positives: bool, pf_path: str
 ) -> None:
     """Whole episodes under both backends: obs, rewards, terminations, infos, state, particles."""
     ref = _episode("numpy", scenario, seed, 150, **overrides)
@@ -317,7 +334,7 @@ def test_belief_summaries_match(scenario: str, cell: float) -> None:
         assert (pf.accessible_mass(), pf.spatial_entropy(cell)) == expected
 
 
-def test_collapse_recovery_matches() -> None:
+def test_collapse_recovery_matches(pf_path: str) -> None:
     """A positive reading no particle explains (fp = 0): the numpy recovery, on both backends."""
     results = []
     for backend in ("numpy", "numba"):
@@ -382,3 +399,26 @@ def test_fused_step_respects_overrides() -> None:
         pf = Counting(env.floorplan, 100, 0.15, np.random.default_rng(0))
         pf.step(pf.positions[:1], np.array([False]), env.sensor, np.random.default_rng(1))
     assert calls == [1]
+
+
+def test_a_cpu_where_numpys_log_differs_keeps_the_three_kernel_step(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Where numpy's SIMD ``log`` differs from the C library's in the last bit (AVX-512),
+    ``libm_is_numpys`` is False and the filter does not use ``pf_step``."""
+    kernels = _kernels()
+    real = kernels.log_exp
+
+    def one_ulp_off(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        logs, exps = real(x, y)
+        return np.nextafter(logs, np.inf), exps
+
+    monkeypatch.setattr(kernels, "log_exp", one_ulp_off)
+    monkeypatch.setattr(kernels._Libm, "same", None)
+    assert kernels.libm_is_numpys() is False
+    calls: list[object] = []
+    monkeypatch.setattr(kernels, "pf_step", lambda *args: calls.append(args))
+    env = acp_env.parallel_env("two_rooms")
+    env.reset(seed=0)
+    env.step({a: np.zeros(2, np.float32) for a in env.agents})
+    assert calls == []
