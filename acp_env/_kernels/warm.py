@@ -59,9 +59,10 @@ def _pf_methods() -> None:
     # compiled normals it uses where numpy's log/exp are not the C library's
     other = np.random.Generator(np.random.MT19937(0))
     pf.step(robots, np.array([False, False]), env.sensor, other)
-    from acp_env._kernels import env as kernels
+    from acp_env._kernels.env import standard_normal
+    from acp_env._kernels.pcg64 import words_of
 
-    kernels.standard_normal(kernels.words_of(rng), 8)
+    standard_normal(words_of(rng), 8)
     env.sensor.log_likelihood_many(robots, np.array([True, False]), pf.positions)
     env.sensor.sample_many(robots, pf.positions[0], rng.random(2))
     pf.accessible_mass()
