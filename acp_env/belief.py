@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from types import ModuleType
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -360,41 +360,56 @@ class ParticleFilter:
         words = kernels.words_of(rng)  # a view of rng's PCG64 state, or None
         if words is not None and kernels.libm_is_numpys():
             state = (self.positions, self._rects, self._log_weights, words, always)
-            finite, resampled, positions, rects, log_w = kernels.pf_step(
-                *state, *moves, sensor._log_rest
-            )
-            if resampled:
-                self.positions, self._rects = positions, rects
-                self._store_uniform()
-                return
+            step = kernels.pf_step(*state, *moves, sensor._log_rest)
         else:
-            normals = (
-                rng.standard_normal(self.positions.shape)
-                if words is None
-                else kernels.standard_normal(words, self.positions.size).reshape(-1, 2)
-            )
-            robot, point, likelihood = kernels.pf_predict_pairs(
-                self.positions, self._rects, normals, *moves
-            )
-            if likelihood.all():  # the common case, without errstate's cost
-                values = np.log(likelihood)
-            else:  # an impossible reading somewhere (fp = 0 or fn = 0): log 0 = -inf
-                with np.errstate(divide="ignore"):
-                    values = np.log(likelihood)
-            finite, log_w, distinct, slot = kernels.pf_posterior(
-                self._log_weights, robot, point, values, z, sensor.fp, sensor._log_rest
-            )
-            if finite and always:
-                self.positions, self._rects = kernels.pf_normalise_resample(
-                    self.positions, self._rects, np.exp(distinct), slot, rng.random()
-                )
-                self._store_uniform()
-                return
+            step = self._three_kernel_step(kernels, words, moves, z, sensor, always, rng)
+        finite, resampled, positions, rects, log_w = step
+        if resampled:
+            self.positions, self._rects = positions, rects
+            self._store_uniform()
+            return
         if finite:
             self._normalise_shifted(log_w)
         else:
             self._recover(xy, z, sensor, rng)
         self.resample(rng)
+
+    def _three_kernel_step(
+        self,
+        kernels: ModuleType,
+        words: NDArray[np.uint64] | None,
+        moves: tuple[Any, ...],
+        z: NDArray[np.bool_],
+        sensor: RFIDSensor,
+        always: bool,
+        rng: np.random.Generator,
+    ) -> tuple[bool, bool, FloatArray, NDArray[np.int64], FloatArray]:
+        """``pf_step``'s result from three kernels with numpy's ``log``/``exp`` (and numpy's
+        normals when ``rng`` has no PCG64 view ``words``) between them; ``moves`` are the
+        predict-and-pairs kernel's arguments after the particles' (``z`` the readings among
+        them)."""
+        normals = (
+            rng.standard_normal(self.positions.shape)
+            if words is None
+            else kernels.standard_normal(words, self.positions.size).reshape(-1, 2)
+        )
+        robot, point, likelihood = kernels.pf_predict_pairs(
+            self.positions, self._rects, normals, *moves
+        )
+        if likelihood.all():  # the common case, without errstate's cost
+            values = np.log(likelihood)
+        else:  # an impossible reading somewhere (fp = 0 or fn = 0): log 0 = -inf
+            with np.errstate(divide="ignore"):
+                values = np.log(likelihood)
+        finite, log_w, distinct, slot = kernels.pf_posterior(
+            self._log_weights, robot, point, values, z, sensor.fp, sensor._log_rest
+        )
+        if not (finite and always):
+            return finite, False, self.positions, self._rects, log_w
+        positions, rects = kernels.pf_normalise_resample(
+            self.positions, self._rects, np.exp(distinct), slot, rng.random()
+        )
+        return True, True, positions, rects, log_w
 
     # ---------------------------------------------------------------- summaries
 

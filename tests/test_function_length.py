@@ -14,12 +14,14 @@ PACKAGES = ("acp_env", "acp_eval", "acp_bench", "baselines", "train")
 ROOT = Path(__file__).resolve().parents[1]
 
 LONGER = {
-    # numba kernels: one compiled loop each, kept whole so the compiler sees it (issue 9)
+    # numba kernels: one compiled loop each, kept whole so the compiler sees it (issue 9);
+    # pf_step's 26 arguments and its call of pf_predict_pairs with 23 are 50 of its lines
     "acp_env/_kernels/env.py": {
         "likelihood_pairs",
         "observations",
         "pf_predict",
         "pf_predict_pairs",
+        "pf_step",
         "sample_readings",
     },
     "baselines/_kernels/rrt.py": {"_choose_parent", "_rewire", "grow"},
