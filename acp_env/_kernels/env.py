@@ -844,22 +844,13 @@ def pf_normalise_resample(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``ParticleFilter._normalise_shifted`` then :func:`pf_resample`, given the exponentials
     ``exp_distinct[slot]`` (N,) = ``exp(log_w - max)`` (numpy's ``exp``, see
-    :func:`_distinct`): the new ``(positions, rects)``."""
+    :func:`_distinct`): the weights are the exponentials over their sum (numpy's pairwise
+    sum), and systematic resampling with the uniform draw ``u`` gives the new
+    ``(positions, rects)``."""
     n = slot.size
     exp_shifted = np.empty(n)
     for j in range(n):
         exp_shifted[j] = exp_distinct[slot[j]]
-    return _resample_exponentials(positions, rects, exp_shifted, u)
-
-
-@helper
-def _resample_exponentials(
-    positions: np.ndarray, rects: np.ndarray, exp_shifted: np.ndarray, u: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """The weights are the exponentials ``exp_shifted`` (N,) over their sum (numpy's pairwise
-    sum), and systematic resampling with the uniform draw ``u`` gives the new
-    ``(positions, rects)``."""
-    n = exp_shifted.size
     total = pairwise_sum(exp_shifted, np.int64(0), np.int64(n))
     cumulative = np.empty(n)  # np.cumsum of the weights exp_shifted / total
     acc = 0.0
@@ -963,11 +954,8 @@ def pf_step(
     exp_distinct = np.empty(distinct.size)
     for k in range(distinct.size):
         exp_distinct[k] = math.exp(distinct[k])
-    exp_shifted = np.empty(n)
-    for j in range(n):
-        exp_shifted[j] = exp_distinct[slot[j]]
-    new_positions, new_rects = _resample_exponentials(
-        positions, rects, exp_shifted, _next_double(words)
+    new_positions, new_rects = pf_normalise_resample(
+        positions, rects, exp_distinct, slot, _next_double(words)
     )
     return True, True, new_positions, new_rects, shifted
 
