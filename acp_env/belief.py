@@ -462,13 +462,17 @@ class ParticleFilter:
         if kernels is None:
             return self.accessible_mass(), self.spatial_entropy(cell)
         fp = self.floorplan
-        mass, cells = kernels.belief_summaries(
-            self.weights, self._rects, fp._free_accessible, self.positions, *fp.grid(cell)
+        in_kernel = kernels.libm_is_numpys()  # then the kernel's log is numpy's
+        mass, cells, plogp = kernels.belief_summaries(
+            self.weights, self._rects, fp._free_accessible, self.positions, *fp.grid(cell), in_kernel
         )
+        if in_kernel:
+            return float(mass), -plogp + 2.0 * math.log(cell)
         return float(mass), _cell_entropy(cells, cell)
 
 
 def _cell_entropy(masses: FloatArray, cell: float) -> float:
     """Entropy [nats] of the positive cell ``masses`` of a ``cell``-metre grid, plus log(cell
-    area): :meth:`ParticleFilter.spatial_entropy` from its bins."""
+    area): :meth:`ParticleFilter.spatial_entropy` from its bins (``belief_summaries`` computes
+    the same sum in its kernel)."""
     return float(-(masses * np.log(masses)).sum() + 2.0 * math.log(cell))

@@ -238,8 +238,7 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         # the template: the belief summaries once, then pure functions of them
         before = self._summary
         self._summary = self._summarise()
-        robot_robot, robot_wall = rr.tolist(), rw.tolist()
-        contacts = sum(robot_robot) // 2, sum(robot_wall)  # events: a pair's counts once
+        contacts = sum(rr) // 2, sum(rw)  # events: a pair's counts once
         reward = self._reward(before, self._summary, contacts)
         terminated = self._is_terminated(self._summary)
         self._record_completions(self._summary, terminated)
@@ -250,7 +249,7 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self._collisions = [self._collisions[0] + contacts[0], self._collisions[1] + contacts[1]]
         self._wall_time += time.perf_counter() - t0
         obs = self._observe()
-        infos = self._infos(robot_robot, robot_wall)
+        infos = self._infos(rr, rw)
         if ended:
             self.last_episode_metrics = self.episode_metrics()
         agents = self.agents
@@ -382,6 +381,7 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         self.steps = 0
         self._readings = np.zeros(self.n_robots, dtype=bool)
         self._detections = np.zeros(self.n_robots, dtype=bool)
+        self._n_detections = 0  # true detections of the step (the count of _detections)
         self._collisions = [0, 0]
         self._first_detection: float | None = None
         self._completion: float | None = None
@@ -488,7 +488,8 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         if self._failures.active:  # a failed robot reads nothing (its draw keeps the stream)
             self._readings &= self.alive
             self._detections &= self.alive
-        if self._first_detection is None and self._detections.any():
+        self._n_detections = int(np.count_nonzero(self._detections))
+        if self._first_detection is None and self._n_detections:
             self._first_detection = self.sim_time + self.dt
 
     def _summarise(self) -> BeliefSummary:
@@ -510,7 +511,7 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         """m rewards of the step from ``before`` to ``now``: the belief terms from each
         robot's own belief, the rest (``contacts``: robot-robot, robot-wall events) the team's."""
         w = self.config.reward
-        found = w.detection * float(self._detections.sum())
+        found = w.detection * float(self._n_detections)
         hit = w.collision * float(contacts[0] + contacts[1])
         waited = w.time * self.dt
         return [
@@ -531,7 +532,7 @@ class ACPParallelEnv(ParallelEnv[AgentID, ObsType, NDArray[np.float32]]):
         if mode == "clear":
             return bool(now.accessible_mass < self.config.episode.clear_threshold)
         if mode == "find":
-            return bool(self._detections.any())
+            return self._n_detections > 0
         return False
 
     def _record_completions(self, now: BeliefSummary, terminated: bool) -> None:

@@ -34,6 +34,7 @@ import pymunk
 from numpy.typing import NDArray
 from pymunk._chipmunk import lib as chipmunk
 
+from acp_env.backend import env_kernels
 from acp_env.config import MAX_SUBSTEPS, RobotsConfig, physics_substeps
 from acp_env.maps import FloorPlan, Rect
 
@@ -142,9 +143,9 @@ class World:
             space.add(body, shape, control, pivot, gear)
             self.bodies.append(body)
             self.controls.append(control)
-        self._rect_accessible = floorplan._free_accessible.tolist()  # per free rectangle
-        self.robot_robot_events = np.zeros(self.n_robots, dtype=np.int64)
-        self.robot_wall_events = np.zeros(self.n_robots, dtype=np.int64)
+        self._rect_accessible = floorplan._free_accessible  # per free rectangle
+        self.robot_robot_events = [0] * self.n_robots  # contact events of the current step
+        self.robot_wall_events = [0] * self.n_robots
         space.on_collision(ROBOT, ROBOT, begin=_on_robot_robot, data=self)
         space.on_collision(ROBOT, WALL, begin=_on_robot_wall, data=self)
         self.positions: NDArray[np.float64]  # (m, 2) [m]
@@ -166,11 +167,16 @@ class World:
 
     def _check_inside(self) -> None:
         """Raise :class:`PhysicsError` if a robot's centre is outside the accessible region."""
-        rects = self.floorplan.free_rect_index(self.positions).tolist()
-        accessible = self._rect_accessible
-        if all(k >= 0 and accessible[k] for k in rects):
+        kernels = env_kernels()
+        if kernels is not None:
+            geometry = self.floorplan.kernel_geometry()
+            i = kernels.first_outside(self.positions, self._rect_accessible, *geometry)
+        else:
+            rects = self.floorplan.free_rect_index(self.positions).tolist()
+            accessible = self._rect_accessible.tolist()
+            i = next((i for i, k in enumerate(rects) if k < 0 or not accessible[k]), -1)
+        if i < 0:
             return
-        i = next(i for i, k in enumerate(rects) if k < 0 or not accessible[k])
         x, y = self.positions[i]
         raise PhysicsError(
             f"robot_{i} left the accessible region: it is at ({x:.3f}, {y:.3f}) m after "
@@ -179,13 +185,13 @@ class World:
             "this scenario"
         )
 
-    def step(self, velocities: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    def step(self, velocities: NDArray[np.float64]) -> tuple[list[int], list[int]]:
         """Drive every robot at ``velocities`` (m, 2) [m/s] for one env step.
 
-        Returns the new robot–robot and robot–wall contact events per robot, (m,) each.
+        Returns the new robot–robot and robot–wall contact events per robot, m ints each.
         """
-        self.robot_robot_events[:] = 0
-        self.robot_wall_events[:] = 0
+        self.robot_robot_events = [0] * self.n_robots
+        self.robot_wall_events = [0] * self.n_robots
         commands = np.asarray(velocities, dtype=np.float64).tolist()  # Python floats: fast
         for control, body, (vx, vy) in zip(self.controls, self.bodies, commands, strict=True):
             handle = control._body
@@ -202,4 +208,4 @@ class World:
             chipmunk.cpSpaceStep(space, h)
         self._read_bodies()
         self._check_inside()
-        return self.robot_robot_events.copy(), self.robot_wall_events.copy()
+        return self.robot_robot_events, self.robot_wall_events

@@ -434,6 +434,29 @@ def free_rect_index(
     return _rects(xs, ys, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols)
 
 
+@kernel
+def first_outside(
+    points: np.ndarray,
+    rect_accessible: np.ndarray,
+    blocks: np.ndarray,
+    label: np.ndarray,
+    ids: np.ndarray,
+    bounds: np.ndarray,
+    ox: float,
+    oy: float,
+    inv_cell: float,
+    rows: int,
+    cols: int,
+) -> int:
+    """The first of the points (N, 2) in a wall or in a free rectangle that is not accessible
+    (``rect_accessible`` (K,) bool), -1 if every point is in the accessible region."""
+    rects = free_rect_index(points, blocks, label, ids, bounds, ox, oy, inv_cell, rows, cols)
+    for i in range(rects.size):
+        if rects[i] < 0 or not rect_accessible[rects[i]]:
+            return i
+    return -1
+
+
 # ------------------------------------------------------------------------------ particle filter
 
 
@@ -1130,12 +1153,19 @@ def belief_summaries(
     inv: float,
     cols: int,
     rows: int,
-) -> tuple[float, np.ndarray]:
-    """:func:`accessible_mass` and :func:`grid_masses` in one call: ``(mass, cell masses)``."""
-    return (
-        accessible_mass(weights, rects, rect_accessible),
-        grid_masses(positions, weights, ox, oy, inv, cols, rows),
-    )
+    plogp: bool,
+) -> tuple[float, np.ndarray, float]:
+    """:func:`accessible_mass` and :func:`grid_masses` in one call: ``(mass, cell masses,
+    sum of c·log c over the cell masses c)``, the sum as numpy's ``(c * np.log(c)).sum()``
+    where numpy's ``log`` is the C library's (``plogp``: :func:`libm_is_numpys`), else NaN."""
+    cells = grid_masses(positions, weights, ox, oy, inv, cols, rows)
+    total = math.nan
+    if plogp:
+        terms = np.empty(cells.size)
+        for k in range(cells.size):
+            terms[k] = cells[k] * math.log(cells[k])
+        total = pairwise_sum(terms, np.int64(0), np.int64(cells.size))
+    return accessible_mass(weights, rects, rect_accessible), cells, total
 
 
 @inline

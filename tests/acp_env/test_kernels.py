@@ -321,8 +321,10 @@ def test_whole_episodes_match(
 
 @pytest.mark.parametrize("scenario", ["two_rooms", "hospital"])
 @pytest.mark.parametrize("cell", [0.5, 1.0, 2.5])
-def test_belief_summaries_match(scenario: str, cell: float) -> None:
-    """``summaries`` (one kernel) is ``accessible_mass`` and ``spatial_entropy`` of numpy."""
+def test_belief_summaries_match(scenario: str, cell: float, pf_path: str) -> None:
+    """``summaries`` (one kernel) is ``accessible_mass`` and ``spatial_entropy`` of numpy, with
+    the entropy's sum in the kernel (``pf_path`` "one kernel": the C library's ``log`` is
+    numpy's) or in numpy."""
     env = acp_env.parallel_env(scenario)
     rng = np.random.default_rng(5)
     pf = ParticleFilter(env.floorplan, 1500, 0.15, rng)

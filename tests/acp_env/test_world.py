@@ -224,10 +224,21 @@ def test_substeps_keep_one_sub_step_shorter_than_what_lets_a_robot_through() -> 
         load_scenario("two_rooms", overrides={**extreme, "robots.radius": 0.01})
 
 
-def test_a_robot_that_escapes_raises_instead_of_being_clipped(small_floorplan: FloorPlan) -> None:
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize(
+    "escape",
+    [(-5.0, -5.0), (1.75, 3.8)],
+    ids=["off the map", "in an inaccessible room"],
+)
+def test_a_robot_that_escapes_raises_instead_of_being_clipped(
+    small_floorplan: FloorPlan, backend: str, escape: tuple[float, float]
+) -> None:
+    from acp_env.backend import use_backend
     from acp_env.world import PhysicsError
 
-    world = world_on(small_floorplan, [[1.0, 1.0]])
-    world.bodies[0].position = (-5.0, -5.0)  # what a physics bug would do
-    with pytest.raises(PhysicsError, match=r"robot_0 left the accessible region"):
-        world.step(np.zeros((1, 2)))
+    with use_backend(backend):
+        world = world_on(small_floorplan, [[1.0, 1.0], [3.0, 1.5]])
+        world.step(np.zeros((2, 2)))  # both inside: no error
+        world.bodies[1].position = escape  # what a physics bug would do
+        with pytest.raises(PhysicsError, match=r"robot_1 left the accessible region"):
+            world.step(np.zeros((2, 2)))
