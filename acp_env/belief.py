@@ -464,7 +464,12 @@ class ParticleFilter:
         fp = self.floorplan
         in_kernel = kernels.libm_is_numpys()  # then the kernel's log is numpy's
         mass, cells, plogp = kernels.belief_summaries(
-            self.weights, self._rects, fp._free_accessible, self.positions, *fp.grid(cell), in_kernel
+            self.weights,
+            self._rects,
+            fp._free_accessible,
+            self.positions,
+            *fp.grid(cell),
+            in_kernel,
         )
         if in_kernel:
             return float(mass), -plogp + 2.0 * math.log(cell)

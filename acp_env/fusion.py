@@ -74,15 +74,19 @@ def clone_filter(pf: ParticleFilter) -> ParticleFilter:
 
 
 def _copy_attributes(attributes: dict[str, Any]) -> dict[str, Any]:
-    """``attributes`` with every array copied (its write flag kept); other values shared."""
-    out = {}
-    for key, value in attributes.items():
-        if isinstance(value, np.ndarray):
-            writeable = value.flags.writeable
-            value = value.copy()
-            value.flags.writeable = writeable
-        out[key] = value
-    return out
+    """``attributes`` with every writeable array copied; other values shared, read-only arrays
+    too (the filter's weights: it replaces them, never writes into them)."""
+    return {
+        key: value.copy() if isinstance(value, np.ndarray) and value.flags.writeable else value
+        for key, value in attributes.items()
+    }
+
+
+def _same(a: NDArray[Any], b: NDArray[Any]) -> bool:
+    """``np.array_equal`` of two arrays of one dtype, without its conversions; one array is
+    equal to itself (a filter's arrays hold no NaN). The filters share their read-only weights
+    with the oracle after copying its step, so that test is often the first."""
+    return a is b or (a.shape == b.shape and bool((a == b).all()))
 
 
 def save_state(pf: ParticleFilter) -> dict[str, Any]:
@@ -436,9 +440,9 @@ class ReadingsFusion(FusionStrategy):
         positions, log_weights, rng_state, _ = self._before
         pf = self.filters[j]
         return (
-            np.array_equal(known, self._oracle_set)
-            and np.array_equal(pf.positions, positions)
-            and np.array_equal(pf.log_weights, log_weights)
+            _same(known, self._oracle_set)
+            and _same(pf.positions, positions)
+            and _same(pf.log_weights, log_weights)
             and self.rngs[j].bit_generator.state == rng_state
         )
 
@@ -461,8 +465,8 @@ class ReadingsFusion(FusionStrategy):
         oracle, oracle_rng = self._oracle
         pf = self.filters[j]
         return (
-            np.array_equal(pf.positions, oracle.positions)
-            and np.array_equal(pf.log_weights, oracle.log_weights)
+            _same(pf.positions, oracle.positions)
+            and _same(pf.log_weights, oracle.log_weights)
             and self.rngs[j].bit_generator.state == oracle_rng.bit_generator.state
         )
 

@@ -241,6 +241,7 @@ _U1, _U8, _U11, _U58, _U63 = (np.uint64(k) for k in (1, 8, 11, 58, 63))
 _LOW52 = np.uint64(0x000FFFFFFFFFFFFF)
 _BYTE = np.uint64(0xFF)
 _TO_DOUBLE = 1.0 / 9007199254740992.0  # 2**-53
+_SIGN = np.array([1.0, -1.0])  # by the ziggurat's sign bit
 
 
 @intrinsic
@@ -312,10 +313,10 @@ def standard_normal(words: np.ndarray, n: int) -> np.ndarray:
             idx = r & _BYTE
             r = r >> _U8
             rabs = (r >> _U1) & _LOW52
-            # rabs < 2**52: exact, and a signed conversion is one instruction
-            x = float(np.int64(rabs)) * wi_double[idx]
-            if r & _U1:
-                x = -x
+            # rabs < 2**52: exact, and a signed conversion is one instruction; numpy's
+            # `if (sign) x = -x` as a product with ±1 (exact): a branch taken half the time at
+            # random was mispredicted half the time, and the normals took twice as long
+            x = float(np.int64(rabs)) * wi_double[idx] * _SIGN[r & _U1]
             if rabs < ki_double[idx]:  # 99.3 % of the draws
                 out[i] = x
                 break
