@@ -171,6 +171,10 @@ def build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
         from train.central import CentralCriticPolicy
 
         policy = CentralCriticPolicy
+    if config.algorithm == "ppo" and config.policy.extractor == "belief_cnn":
+        from train.buffers import ChannelsLastDictRolloutBuffer  # BeliefCNN's layout, no copies
+
+        hyperparameters["rollout_buffer_class"] = ChannelsLastDictRolloutBuffer
     model: BaseAlgorithm = algorithm(
         policy,
         venv,
