@@ -30,22 +30,31 @@ class ChannelsLastDictRolloutBuffer(DictRolloutBuffer):
     tensors in ``channels_last`` memory format, without a copy after numpy's gather."""
 
     def reset(self) -> None:
+        """SB3's reset, but each image key keeps its two arrays from one rollout to the next:
+        the (steps, envs, C, H, W) one that ``add`` fills and the (envs, steps, H, W, C) one
+        that ``get`` reorders it into (223 MB each for ``ppo_two_rooms``). Fresh arrays of that
+        size are fresh pages from the kernel, and their page faults cost more than the copy.
+        They are not zeroed: ``get`` needs a full buffer, so ``add`` writes every row first."""
         super().reset()
-        self._images = [
-            key
-            for key, space in self.observation_space.spaces.items()
-            if isinstance(space, spaces.Box) and len(space.shape) == 3
-        ]
+        if not hasattr(self, "_kept"):
+            self._kept: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+            for key, space in self.observation_space.spaces.items():
+                if isinstance(space, spaces.Box) and len(space.shape) == 3:
+                    rows = self.observations[key]  # SB3's, zeroed: this first rollout's
+                    steps, envs, c, h, w = rows.shape
+                    self._kept[key] = (rows, np.empty((envs, steps, h, w, c), rows.dtype))
+        for key, (rows, _) in self._kept.items():
+            self.observations[key] = rows
 
     def get(  # type: ignore[override]
         self, batch_size: int | None = None
     ) -> Generator[DictRolloutBufferSamples, None, None]:
         """SB3's minibatches. Before the first, each (steps, envs, C, H, W) image array is
-        copied once into (envs, steps, H, W, C) order, instead of SB3's copy into (envs, steps,
+        copied into (envs, steps, H, W, C) order, instead of SB3's copy into (envs, steps,
         C, H, W); SB3's ``swap_and_flatten`` of its transposed view is then a view."""
         if not self.generator_ready:
-            for key in self._images:
-                by_env = np.ascontiguousarray(self.observations[key].transpose(1, 0, 3, 4, 2))
+            for key, (rows, by_env) in self._kept.items():
+                np.copyto(by_env, rows.transpose(1, 0, 3, 4, 2))
                 self.observations[key] = by_env.swapaxes(0, 1)
         yield from super().get(batch_size)
 
@@ -57,7 +66,7 @@ class ChannelsLastDictRolloutBuffer(DictRolloutBuffer):
         observations = {
             key: (
                 th.as_tensor(obs[batch_inds], device=self.device).permute(0, 3, 1, 2)
-                if key in self._images
+                if key in self._kept
                 else self.to_torch(obs[batch_inds])
             )
             for key, obs in self.observations.items()

@@ -31,26 +31,35 @@ SPACE = spaces.Dict(
 ACTIONS = spaces.Box(-1.0, 1.0, (2,), np.float32)
 
 
-def _filled(cls: type[DictRolloutBuffer], steps: int = 6, envs: int = 3) -> DictRolloutBuffer:
-    """A full buffer of ``cls`` with the same random rollout (seed 0)."""
+def _filled(
+    cls: type[DictRolloutBuffer], steps: int = 6, envs: int = 3, rollouts: int = 1
+) -> DictRolloutBuffer:
+    """A full buffer of ``cls`` after ``rollouts`` random rollouts (seed 0), reset between."""
     rng = np.random.default_rng(0)
     buffer = cls(steps, SPACE, ACTIONS, device="cpu", n_envs=envs)
-    for _ in range(steps):
-        obs = {key: rng.random((envs, *s.shape), dtype=np.float32) for key, s in SPACE.items()}
-        buffer.add(
-            obs,
-            rng.random((envs, 2), dtype=np.float32),
-            rng.random(envs),
-            np.zeros(envs),
-            torch.as_tensor(rng.random(envs)),
-            torch.as_tensor(rng.random(envs)),
-        )
-    buffer.compute_returns_and_advantage(torch.as_tensor(rng.random(envs)), np.zeros(envs))
+    for rollout in range(rollouts):
+        if rollout:
+            next(buffer.get(batch_size=None))  # as PPO's update: the arrays are reordered
+            buffer.reset()
+        for _ in range(steps):
+            obs = {key: rng.random((envs, *s.shape), dtype=np.float32) for key, s in SPACE.items()}
+            buffer.add(
+                obs,
+                rng.random((envs, 2), dtype=np.float32),
+                rng.random(envs),
+                np.zeros(envs),
+                torch.as_tensor(rng.random(envs)),
+                torch.as_tensor(rng.random(envs)),
+            )
+        buffer.compute_returns_and_advantage(torch.as_tensor(rng.random(envs)), np.zeros(envs))
     return buffer
 
 
-def test_minibatches_are_sb3s_with_channels_last_images() -> None:
-    ours, theirs = _filled(ChannelsLastDictRolloutBuffer), _filled(DictRolloutBuffer)
+@pytest.mark.parametrize("rollouts", [1, 3])
+def test_minibatches_are_sb3s_with_channels_last_images(rollouts: int) -> None:
+    """The same minibatches as SB3's buffer, also after resets (the kept arrays refilled)."""
+    ours = _filled(ChannelsLastDictRolloutBuffer, rollouts=rollouts)
+    theirs = _filled(DictRolloutBuffer, rollouts=rollouts)
     set_random_seed(3)  # SB3 shuffles with numpy's global generator, seeded so
     got = list(ours.get(batch_size=5))
     set_random_seed(3)
@@ -66,14 +75,17 @@ def test_minibatches_are_sb3s_with_channels_last_images() -> None:
             assert torch.equal(getattr(a, field), getattr(b, field)), field
 
 
-def test_a_second_pass_and_a_reset_keep_the_samples_right() -> None:
-    """``get`` again (PPO's next epoch) reuses the reordered arrays; ``reset`` starts afresh."""
+def test_a_second_pass_and_a_reset_keep_the_samples_and_the_arrays() -> None:
+    """``get`` again (PPO's next epoch) reuses the reordered rows; ``reset`` goes back to SB3's
+    layout in the same array (no fresh 223 MB per rollout)."""
     buffer = _filled(ChannelsLastDictRolloutBuffer)
+    rows = buffer.observations["belief"]
     first = next(buffer.get(batch_size=None)).observations["belief"]
     again = next(buffer.get(batch_size=None)).observations["belief"]
     assert sorted(first.flatten().tolist()) == sorted(again.flatten().tolist())
     buffer.reset()
-    assert buffer.observations["belief"].shape == (6, 3, 3, 5, 7)  # SB3's layout while filling
+    assert buffer.observations["belief"] is rows
+    assert rows.shape == (6, 3, 3, 5, 7)  # SB3's layout while filling
 
 
 def test_ppo_trains_bit_for_bit_as_with_sb3s_buffer(
