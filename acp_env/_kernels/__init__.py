@@ -27,6 +27,39 @@ __all__ = ["cache_dir", "kernel", "self_test"]
 F = TypeVar("F", bound=Callable[..., Any])
 
 
+def _import_arraymath_without_scipy() -> None:
+    """Import ``numba.np.arraymath`` (numba does at its first compile or cache load) without
+    its BLAS probe's ``import scipy.linalg``: 0.2 s of a warm start of about 0.9 s, and no
+    kernel of acp calls BLAS.
+
+    The probe (``_check_blas``, run once at that import) only picks between numba's BLAS and its
+    own loop for ``np.vdot``-style products; here it asks whether ``scipy.linalg`` can be found
+    instead of importing it. The real check (``numba.np.linalg.ensure_blas``) is put back at
+    once, so a kernel that uses BLAS imports and checks scipy's when it is compiled, as before.
+    """
+    import importlib.util
+    import sys
+
+    if "numba.np.arraymath" in sys.modules:
+        return
+    import numba.np.linalg as linalg
+
+    def found() -> None:
+        if importlib.util.find_spec("scipy.linalg") is None:
+            raise ImportError("scipy 0.16+ is required for linear algebra")
+
+    real = linalg.ensure_blas
+    linalg.ensure_blas = found
+    try:
+        import numba.np.arraymath as arraymath
+    finally:
+        linalg.ensure_blas = real
+    arraymath.ensure_blas = real  # its own name for it, bound at its import
+
+
+_import_arraymath_without_scipy()
+
+
 class _Cache:
     enabled = True  # False only if not even a temporary cache dir works
     temporary: str | None = None  # the temporary cache dir in use, if any

@@ -120,6 +120,26 @@ def test_missing_numba_runs_on_numpy_with_one_warning() -> None:
 
 
 @needs_numba
+def test_the_backend_starts_without_importing_scipy_linalg_and_blas_still_works() -> None:
+    """numba's BLAS probe finds scipy.linalg instead of importing it (0.2 s of the start); the
+    real check is back in place, and a kernel that calls BLAS still compiles and runs."""
+    code = (
+        "import sys\n"
+        "import acp_env\n"
+        "from acp_env import backend\n"
+        "assert backend.numba_available()\n"
+        "print('scipy.linalg' in sys.modules)\n"
+        "import numba, numpy as np, numba.np.arraymath as am, numba.np.linalg as la\n"
+        "print(am._HAVE_BLAS, la.ensure_blas.__qualname__, am.ensure_blas is la.ensure_blas)\n"
+        "a = np.arange(6.0).reshape(2, 3)\n"
+        "print(numba.njit(lambda x: np.dot(x, x.T))(a).tolist() == (a @ a.T).tolist())\n"
+    )
+    proc = _python(code, ACP_BACKEND="numba")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["False", "True", "ensure_blas", "True", "True"]
+
+
+@needs_numba
 def test_read_only_install_compiles_into_a_temporary_cache(tmp_path: Path) -> None:
     """No writable cache dir (package dir, NUMBA_CACHE_DIR, ~/.cache): a temp dir is used."""
     site = tmp_path / "site"
