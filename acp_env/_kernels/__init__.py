@@ -54,7 +54,7 @@ def _import_arraymath_without_scipy() -> None:
         import numba.np.arraymath as arraymath
     finally:
         linalg.ensure_blas = real
-    arraymath.ensure_blas = real  # its own name for it, bound at its import
+    arraymath.ensure_blas = real  # type: ignore[attr-defined]  # its name for it, bound at import
 
 
 _import_arraymath_without_scipy()
