@@ -7,13 +7,16 @@ the minibatch, ``th.tensor``'s copy of it, and the conversion to ``channels_last
 the update's time in ``acp bench``'s ``train`` suite). This buffer reorders each (C, H, W) Box
 observation to (H, W, C) once per rollout, in the copy SB3 makes anyway, so a gathered
 minibatch already is a ``channels_last`` tensor's memory: it is wrapped without a copy, and the
-extractor's conversion is a no-op. The values and their layout at the convolution are the same,
-so training is the same bit for bit.
+extractor's conversion is a no-op. The next minibatch is gathered in a helper thread while PPO
+computes on the current one (numpy's gather and torch's kernels release the GIL; the other core
+is idle during the single-threaded update). The values and their layout at the convolution are
+the same, and SB3 shuffles at the same point, so training is the same bit for bit.
 """
 
 from __future__ import annotations
 
 from collections.abc import Generator
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import torch as th
@@ -49,14 +52,20 @@ class ChannelsLastDictRolloutBuffer(DictRolloutBuffer):
     def get(  # type: ignore[override]
         self, batch_size: int | None = None
     ) -> Generator[DictRolloutBufferSamples, None, None]:
-        """SB3's minibatches. Before the first, each (steps, envs, C, H, W) image array is
-        copied into (envs, steps, H, W, C) order, instead of SB3's copy into (envs, steps,
-        C, H, W); SB3's ``swap_and_flatten`` of its transposed view is then a view."""
+        """SB3's minibatches, each gathered while the previous one is in use. Before the first,
+        each (steps, envs, C, H, W) image array is copied into (envs, steps, H, W, C) order,
+        instead of SB3's copy into (envs, steps, C, H, W); SB3's ``swap_and_flatten`` of its
+        transposed view is then a view."""
         if not self.generator_ready:
             for key, (rows, by_env) in self._kept.items():
                 np.copyto(by_env, rows.transpose(1, 0, 3, 4, 2))
                 self.observations[key] = by_env.swapaxes(0, 1)
-        yield from super().get(batch_size)
+        samples = super().get(batch_size)
+        with ThreadPoolExecutor(1, thread_name_prefix="acp-minibatch") as ahead:
+            batch = ahead.submit(next, samples, None)  # SB3's shuffle: here, as without it
+            while (current := batch.result()) is not None:
+                batch = ahead.submit(next, samples, None)  # gathered while PPO uses current
+                yield current
 
     def _get_samples(  # type: ignore[override]
         self, batch_inds: np.ndarray, env: VecNormalize | None = None

@@ -110,3 +110,31 @@ def test_ppo_trains_bit_for_bit_as_with_sb3s_buffer(
     a = load_model(ours.model_path, "ppo").policy.state_dict()
     b = load_model(theirs.model_path, "ppo").policy.state_dict()
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_a_consumer_that_stops_early_or_an_error_leaves_no_thread_behind(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The next minibatch is gathered in a helper thread: PPO's early stop (target_kl) closes
+    the generator, and an error while gathering reaches the consumer; neither hangs."""
+    import threading
+
+    buffer = _filled(ChannelsLastDictRolloutBuffer)
+    for _ in buffer.get(batch_size=5):
+        break  # PPO's target_kl early stop
+    assert len(list(buffer.get(batch_size=5))) == 4  # the next epoch: every minibatch
+    calls = []
+    gather = buffer._get_samples
+
+    def failing(batch_inds: np.ndarray, env: object = None) -> object:
+        calls.append(len(batch_inds))
+        if len(calls) == 2:
+            raise MemoryError("gather failed")
+        return gather(batch_inds)
+
+    monkeypatch.setattr(buffer, "_get_samples", failing)
+    got = []
+    with pytest.raises(MemoryError, match="gather failed"):
+        got.extend(buffer.get(batch_size=5))
+    assert len(got) == 1  # the first minibatch, then the error of the second
+    assert not [t for t in threading.enumerate() if t.name.startswith("acp-minibatch")]
