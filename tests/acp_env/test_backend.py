@@ -191,7 +191,9 @@ def test_acp_warmup_compiles_every_kernel() -> None:
 
     with use_backend("numba"):
         backend.warmup()
-    assert_every_kernel_compiled(env, ("erfc_many", "systematic_resample"))
+    # pf_step runs only where numpy's log/exp are the C library's (not on AVX-512 CPUs)
+    unused = () if env.libm_is_numpys() else ("pf_step",)
+    assert_every_kernel_compiled(env, ("erfc_many", "systematic_resample", *unused))
 
 
 def assert_every_kernel_compiled(module: Any, exempt: tuple[str, ...] = ()) -> None:

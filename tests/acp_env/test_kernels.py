@@ -237,6 +237,26 @@ def test_particle_filter_steps_match(
         assert c1 == c0
 
 
+@pytest.mark.parametrize(
+    ("scenario", "overrides"),
+    [("two_rooms", {}), ("hospital", {"filter.resample": "ess"})],
+)
+def test_pf_step_on_any_cpu_within_the_last_bits(
+    scenario: str, overrides: dict[str, Any], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``pf_step`` forced on, also where numpy's ``log``/``exp`` are SIMD code (AVX-512) and
+    not the C library's: the same particles and collapses, log-weights within 1e-12 (exactly
+    equal where the two agree, :func:`test_particle_filter_steps_match`)."""
+    monkeypatch.setattr(_kernels()._Libm, "same", True)
+    ref = _pf_run("numpy", scenario, 40, **overrides)
+    got = _pf_run("numba", scenario, 40, **overrides)
+    for (p0, lw0, w0, c0), (p1, lw1, w1, c1) in zip(ref, got, strict=True):
+        np.testing.assert_array_equal(p1, p0)
+        np.testing.assert_allclose(lw1, lw0, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(w1, w0, rtol=1e-12, atol=0)
+        assert c1 == c0
+
+
 def _chase(env: Any, rng: np.random.Generator) -> dict[str, np.ndarray]:
     """Robots head for the true target (privileged), with noise: episodes with detections."""
     target = env.target_position

@@ -267,7 +267,10 @@ def test_too_many_scenario_variants_are_refused_from_the_counts() -> None:
 
 
 def test_an_episode_past_its_wall_time_limit_is_an_error_row(tmp_path: Path) -> None:
+    """Episodes in ``track`` mode never terminate: each runs until its wall-time limit (a
+    clearing episode of 200 particles can end within 0.5 s on a fast CPU)."""
     experiment = {**quick_experiment(2, max_time=1e5), "episode_wall_time_s": 0.5}
+    experiment["scenarios"][0]["overrides"]["episode.mode"] = "track"  # type: ignore[index]
     report = run_experiment(experiment, tmp_path / "r", workers=1, progress=False, finish=False)
     assert (report.ran, report.failed) == (2, 2)
     _, rows = read_raw(tmp_path / "r" / "episodes.csv")
