@@ -122,8 +122,22 @@ def _cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+def _pf_step_path() -> str:
+    """Which compiled filter step this CPU runs: ``"one kernel"`` (``pf_step``, where numpy's
+    float64 ``log``/``exp`` are the C library's), ``"three kernels"`` (numpy's SIMD ``log``/
+    ``exp`` between them, e.g. on AVX-512 CPUs) or ``"numba unavailable"``."""
+    from acp_env.backend import numba_available
+
+    if not numba_available():
+        return "numba unavailable"
+    from acp_env._kernels.env import libm_is_numpys
+
+    return "one kernel" if libm_is_numpys() else "three kernels"
+
+
 def machine_info() -> dict[str, Any]:
-    """Where the figures were measured: CPU, OS, Python and the versions that matter."""
+    """Where the figures were measured: CPU, OS, Python, the versions that matter and the
+    compiled filter step's path on this CPU (``pf_step_path``)."""
     affinity = getattr(os, "sched_getaffinity", None)
     return {
         "cpu_count": os.cpu_count(),
@@ -136,7 +150,10 @@ def machine_info() -> dict[str, Any]:
         "pymunk": _version("pymunk"),
         "pettingzoo": _version("pettingzoo"),
         "mpe2": _version("mpe2"),
+        "numba": _version("numba"),
+        "torch": _version("torch"),
         "acp": acp_env.__version__,
+        "pf_step_path": _pf_step_path(),
     }
 
 

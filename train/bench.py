@@ -16,8 +16,9 @@ train_vecenv_agent_steps_per_s         1/s     the VecEnv adapter alone (random 
 How it is measured: one rollout + update as warm-up (off the clock), then ``learn`` over
 ``n_rollouts`` iterations (rollout + update), each timed with ``time.perf_counter``; the
 median iteration is reported (robust to other load on a shared machine); torch runs on
-``torch_threads`` threads as in training. The target of the issue:
-``train_agent_steps_per_s`` >= 3000 on 2 cores.
+``torch_threads`` threads as in training. Issue 9's target: ``train_agent_steps_per_s`` >=
+3,500 on 2 cores (from 2,705). The rate is absolute, so it moves with the CPU: compare two
+checkouts by measuring them alternately on one machine (``docs/bench/train_ab.py``).
 """
 
 from __future__ import annotations

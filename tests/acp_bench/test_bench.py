@@ -6,6 +6,7 @@ import json
 import math
 import subprocess
 import sys
+from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +69,20 @@ def test_quick_run_writes_the_records_it_returns(quick_run: tuple[list[dict], Pa
     names = {rec["name"] for rec in data}
     assert names >= EXPECTED_NAMES
     assert [r for r in data if r["name"] == "suite_error"] == []
+
+
+def test_the_machine_record_names_the_filter_path(quick_run: tuple[list[dict], Path]) -> None:
+    """Figures of a CPU whose numpy log/exp are SIMD code (three kernels) and of one whose are
+    the C library's (pf_step) differ: the machine record says which one measured them."""
+    machine = quick_run[0][0]["params"]
+    if numba_available():
+        from acp_env._kernels.env import libm_is_numpys
+
+        expected = "one kernel" if libm_is_numpys() else "three kernels"
+    else:
+        expected = "numba unavailable"
+    assert machine["pf_step_path"] == expected
+    assert machine["numba"] == version("numba")
 
 
 def test_quick_run_has_every_expected_params(quick_run: tuple[list[dict], Path]) -> None:
